@@ -1,0 +1,33 @@
+"""Object loading and batched geometry ops (torch/numpy/trimesh only)."""
+
+from c2g_core.geometry.contact import BINARY_THRESHOLD as BINARY_THRESHOLD
+from c2g_core.geometry.contact import NOISE_FLOOR as NOISE_FLOOR
+from c2g_core.geometry.contact import binarize_contact as binarize_contact
+from c2g_core.geometry.contact import compute_contact_map as compute_contact_map
+from c2g_core.geometry.contact import contact_from_distance as contact_from_distance
+from c2g_core.geometry.contact import remove_noise as remove_noise
+from c2g_core.geometry.interior import InteriorResult as InteriorResult
+from c2g_core.geometry.interior import compute_interior as compute_interior
+from c2g_core.geometry.nn import KnnResult as KnnResult
+from c2g_core.geometry.nn import NearestResult as NearestResult
+from c2g_core.geometry.nn import gather_points as gather_points
+from c2g_core.geometry.nn import knn as knn
+from c2g_core.geometry.nn import nearest_points as nearest_points
+from c2g_core.geometry.normals import face_normals as face_normals
+from c2g_core.geometry.normals import vertex_normals as vertex_normals
+from c2g_core.geometry.objects import BUNDLED_OBJECTS_DIR as BUNDLED_OBJECTS_DIR
+from c2g_core.geometry.objects import ObjectLoadError as ObjectLoadError
+from c2g_core.geometry.objects import ObjectMesh as ObjectMesh
+from c2g_core.geometry.objects import ObjectScaleWarning as ObjectScaleWarning
+from c2g_core.geometry.objects import list_bundled_objects as list_bundled_objects
+from c2g_core.geometry.objects import load_object as load_object
+from c2g_core.geometry.objects import make_object_mesh as make_object_mesh
+from c2g_core.geometry.objects import resolve_object_path as resolve_object_path
+from c2g_core.geometry.repair import RepairResult as RepairResult
+from c2g_core.geometry.repair import clean_mesh as clean_mesh
+from c2g_core.geometry.repair import repair_mesh as repair_mesh
+from c2g_core.geometry.sampling import SurfaceSamples as SurfaceSamples
+from c2g_core.geometry.sampling import sample_surface_points as sample_surface_points
+from c2g_core.geometry.sdf import SdfGrid as SdfGrid
+from c2g_core.geometry.sdf import build_sdf_grid as build_sdf_grid
+from c2g_core.geometry.sdf import signed_distance_exact as signed_distance_exact

@@ -1,0 +1,79 @@
+"""Contact maps from hand–object distances (paper_notes §1.2).
+
+Contact2Grasp's "normalised distance" contact: with ``d`` the distance from an object point to its
+nearest hand vertex, ``C = 1 - 2 (sigmoid(2 d_cm) - 0.5) = 1 - tanh(d_cm)``, ``d_cm = 100 d``.
+So ``d = 0`` gives 1, 1 cm gives 0.238, 2 cm gives 0.036 and 3 cm gives 0.005.
+"""
+
+from __future__ import annotations
+
+import torch
+from jaxtyping import Bool, Float, Int
+from torch import Tensor
+
+from c2g_core.geometry.nn import DEFAULT_MAX_BLOCK, nearest_points
+
+NOISE_FLOOR = 0.05
+"""Contact values at or below this are zeroed by ``remove_noise`` (distance >= 1.83 cm)."""
+BINARY_THRESHOLD = 0.4
+"""The ContactCVAE trainer's binarisation threshold (distance <= 0.693 cm)."""
+
+
+def contact_from_distance(dists: Float[Tensor, "*batch"]) -> Float[Tensor, "*batch"]:
+    """Map distances in metres to contact values ``1 - tanh(100 * d)`` in ``(0, 1]``.
+
+    Args:
+        dists: Unsigned distances, metres.
+
+    Returns:
+        Contact values, 1 at zero distance.
+    """
+    return 1.0 - torch.tanh(100.0 * dists)
+
+
+def remove_noise(contact: Float[Tensor, "*batch"], floor: float = NOISE_FLOOR) -> Float[Tensor, "*batch"]:
+    """Zero contact values ``<= floor`` (the paper's ``remove_noise``).
+
+    Args:
+        contact: Contact values in ``[0, 1]``.
+        floor: Values at or below it become 0.
+
+    Returns:
+        The filtered contact values (gradient passes where the value is kept).
+    """
+    return torch.where(contact > floor, contact, torch.zeros_like(contact))
+
+
+def binarize_contact(contact: Float[Tensor, "*batch"], thr: float = BINARY_THRESHOLD) -> Bool[Tensor, "*batch"]:
+    """Binarise contact values as ``contact >= thr``.
+
+    Args:
+        contact: Contact values in ``[0, 1]``.
+        thr: Threshold; 0.4 (the trainer's targets) means distance <= 0.693 cm.
+
+    Returns:
+        Boolean contact mask.
+    """
+    return contact >= thr
+
+
+def compute_contact_map(
+    points: Float[Tensor, "batch num_points 3"],
+    hand_verts: Float[Tensor, "batch num_verts 3"],
+    vert_ids: Int[Tensor, " num_selected"] | None = None,
+    max_block: int = DEFAULT_MAX_BLOCK,
+) -> Float[Tensor, "batch num_points"]:
+    """Compute the contact value of each object point from its nearest hand vertex.
+
+    Args:
+        points: Object points in the object frame, metres.
+        hand_verts: Hand vertices in the same frame, metres.
+        vert_ids: Optional subset of hand vertex ids to measure against (e.g. the contact-prior
+            vertices); all vertices when None.
+        max_block: Memory bound of the nearest-neighbour search (see ``nearest_points``).
+
+    Returns:
+        ``1 - tanh(100 d)`` per object point, differentiable w.r.t. points and hand vertices.
+    """
+    ref = hand_verts if vert_ids is None else hand_verts[:, vert_ids]
+    return contact_from_distance(nearest_points(points, ref, max_block=max_block).dists)

@@ -1,0 +1,114 @@
+"""Memory-bounded nearest neighbours between batched point sets (torch).
+
+The search runs without autograd in chunks of query points, so that no distance block has more
+than ``max_block`` entries; the distances are then recomputed from the gathered neighbours, so
+gradients flow to both point sets (the neighbour choice itself is piecewise constant).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import torch
+from jaxtyping import Float, Int
+from torch import Tensor
+
+DEFAULT_MAX_BLOCK = 1 << 24
+"""Default largest number of entries in one ``batch x chunk x num_ref`` distance block (64 MB at float32)."""
+
+
+class NearestResult(NamedTuple):
+    """Nearest reference point of every query point."""
+
+    dists: Float[Tensor, "batch num_query"]
+    """Unsigned Euclidean distances, in the points' units (metres)."""
+    idx: Int[Tensor, "batch num_query"]
+    """Index of the nearest point in ``ref``."""
+
+
+class KnnResult(NamedTuple):
+    """The ``k`` nearest reference points of every query point, nearest first."""
+
+    dists: Float[Tensor, "batch num_query k"]
+    """Unsigned Euclidean distances, ascending."""
+    idx: Int[Tensor, "batch num_query k"]
+    """Indices into ``ref``."""
+
+
+def _chunk_size(batch: int, num_ref: int, max_block: int) -> int:
+    return max(1, max_block // max(1, batch * num_ref))
+
+
+def _sq_dists(q: Tensor, r: Tensor, r2: Tensor) -> Tensor:
+    """Squared distances (B, n, M) by the expansion |q|^2 - 2 q.r + |r|^2 (used only to rank)."""
+    q2 = (q * q).sum(-1, keepdim=True)  # (B, n, 1)
+    return torch.baddbmm(q2 + r2, q, r.transpose(1, 2), alpha=-2.0)
+
+
+def gather_points(ref: Tensor, idx: Tensor) -> Tensor:
+    """Gather ``ref[b, idx[b, ...]]``: ref (B, M, D), idx (B, ...) of ints -> (B, ..., D)."""
+    b = ref.shape[0]
+    flat = idx.reshape(b, -1)
+    out = torch.gather(ref, 1, flat[..., None].expand(-1, -1, ref.shape[-1]))
+    return out.reshape(*idx.shape, ref.shape[-1])
+
+
+def knn(
+    query: Float[Tensor, "batch num_query 3"],
+    ref: Float[Tensor, "batch num_ref 3"],
+    k: int,
+    max_block: int = DEFAULT_MAX_BLOCK,
+) -> KnnResult:
+    """Find the ``k`` nearest points of ``ref`` for every point of ``query``.
+
+    Args:
+        query: Query points (any frame shared with ``ref``; metres).
+        ref: Reference points.
+        k: Number of neighbours, ``1 <= k <= num_ref``.
+        max_block: Largest number of entries of one temporary distance block.
+
+    Returns:
+        Distances (differentiable w.r.t. both inputs) and indices, nearest first.
+    """
+    if query.shape[0] != ref.shape[0] or query.shape[-1] != ref.shape[-1]:
+        raise ValueError(f"batch/dim mismatch: query {tuple(query.shape)} vs ref {tuple(ref.shape)}")
+    if not 1 <= k <= ref.shape[1]:
+        raise ValueError(f"k must be in [1, {ref.shape[1]}], got {k}")
+    batch, num_query = query.shape[:2]
+    chunk = _chunk_size(batch, ref.shape[1], max_block)
+    with torch.no_grad():
+        q_d, r_d = query.detach(), ref.detach()
+        r2 = (r_d * r_d).sum(-1)[:, None, :]  # (B, 1, M)
+        parts = []
+        for start in range(0, num_query, chunk):
+            d2 = _sq_dists(q_d[:, start : start + chunk], r_d, r2)  # (B, n, M)
+            if k == 1:
+                parts.append(d2.argmin(dim=-1, keepdim=True))
+            else:
+                parts.append(d2.topk(k, dim=-1, largest=False, sorted=True).indices)
+        idx = torch.cat(parts, dim=1) if parts else torch.zeros(batch, 0, k, dtype=torch.long, device=query.device)
+    nn_pts = gather_points(ref, idx)  # (B, N, k, 3)
+    dists = torch.linalg.vector_norm(query[:, :, None, :] - nn_pts, dim=-1)  # (B, N, k)
+    if k > 1:  # the expansion may misorder near-ties; sort by the exact distances
+        order = dists.detach().argsort(dim=-1)
+        dists, idx = dists.gather(-1, order), idx.gather(-1, order)
+    return KnnResult(dists=dists, idx=idx)
+
+
+def nearest_points(
+    query: Float[Tensor, "batch num_query 3"],
+    ref: Float[Tensor, "batch num_ref 3"],
+    max_block: int = DEFAULT_MAX_BLOCK,
+) -> NearestResult:
+    """Find the nearest point of ``ref`` for every point of ``query`` (unsigned Euclidean).
+
+    Args:
+        query: Query points, e.g. object points in the object frame, metres.
+        ref: Reference points in the same frame, e.g. hand vertices.
+        max_block: Largest number of entries of one temporary ``batch x chunk x num_ref`` block.
+
+    Returns:
+        Distances (differentiable w.r.t. both inputs; zero distance has zero gradient) and indices.
+    """
+    res = knn(query, ref, 1, max_block=max_block)
+    return NearestResult(dists=res.dists[..., 0], idx=res.idx[..., 0])

@@ -1,0 +1,201 @@
+"""Clean and repair triangle meshes so that they bound a proper volume.
+
+The steps, in order (each only when needed):
+
+1. ``clean_mesh``: merge duplicate vertices (also across texture seams), drop faces that use a
+   non-finite vertex, repeat a vertex, have (near-)zero area or duplicate another face.
+2. ``repair_mesh``: make the winding consistent and outward (``fix_normals``); if the mesh is
+   open, cap every small boundary loop (at most ``max_hole_edges`` edges) with a triangle fan
+   around the loop's centroid; if it has several closed parts, merge them into one volume with a
+   manifold3d union (this removes overlaps, e.g. a mug handle that pierces the body); if it is
+   still not watertight, fall back to the convex hull with a warning.
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+from typing import NamedTuple
+
+import numpy as np
+import trimesh
+
+logger = logging.getLogger(__name__)
+
+_AREA_EPS_REL = 1e-12
+"""Faces with area below this fraction of the squared bounding-box diagonal count as degenerate."""
+
+
+class RepairResult(NamedTuple):
+    """A repaired mesh and what was done to it."""
+
+    mesh: trimesh.Trimesh
+    watertight: bool
+    """Whether the returned mesh is watertight (closed, consistently wound, 2-manifold edges)."""
+    repaired: bool
+    """Whether any repair step (hole capping, union, convex hull) changed the geometry."""
+    steps: tuple[str, ...]
+    """Names of the repair steps that were applied, for logging."""
+
+
+def clean_mesh(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """Merge vertices and drop non-finite, degenerate and duplicate faces.
+
+    Vertices are merged ignoring texture coordinates and vertex normals, because OBJ exporters
+    (e.g. pybullet_data's) split vertices at texture seams, which leaves the mesh looking open.
+
+    Args:
+        mesh: Input mesh (not modified).
+
+    Returns:
+        A new mesh with only finite, non-degenerate, unique faces and referenced vertices.
+    """
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    faces = np.asarray(mesh.faces, dtype=np.int64).reshape(-1, 3)
+    if len(vertices) == 0 or len(faces) == 0:
+        return trimesh.Trimesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), process=False)
+    # Faces must index existing, finite vertices.
+    valid = np.all((faces >= 0) & (faces < len(vertices)), axis=1)
+    faces = faces[valid]
+    finite_v = np.all(np.isfinite(vertices), axis=1)
+    faces = faces[np.all(finite_v[faces], axis=1)]
+    out = trimesh.Trimesh(vertices, faces, process=False)
+    out.remove_unreferenced_vertices()  # drops the non-finite ones before merging
+    out.merge_vertices(merge_tex=True, merge_norm=True)
+    faces = np.asarray(out.faces, dtype=np.int64)
+    vertices = np.asarray(out.vertices, dtype=np.float64)
+    if len(faces) == 0:
+        return trimesh.Trimesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), process=False)
+    repeated = (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2]) | (faces[:, 0] == faces[:, 2])
+    tri = vertices[faces]
+    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    diag2 = float(np.sum(np.ptp(vertices[np.unique(faces)], axis=0) ** 2))
+    faces = faces[~repeated & (area2 > _AREA_EPS_REL * diag2)]
+    # Duplicate faces (same vertex set, either winding) are removed, keeping the first.
+    if len(faces):
+        _, first = np.unique(np.sort(faces, axis=1), axis=0, return_index=True)
+        faces = faces[np.sort(first)]
+    out = trimesh.Trimesh(vertices, faces, process=False)
+    out.remove_unreferenced_vertices()
+    return out
+
+
+def _boundary_loops(faces: np.ndarray) -> list[list[int]]:
+    """Return the closed boundary loops of a mesh as lists of vertex ids, in face-edge order.
+
+    A boundary edge is a directed face edge ``(a, b)`` whose reverse ``(b, a)`` is not a face
+    edge. Loops through a vertex with several outgoing boundary edges are skipped (ambiguous).
+    """
+    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    edge_set = {(int(a), int(b)) for a, b in directed}
+    nxt: dict[int, list[int]] = {}
+    for a, b in edge_set:
+        if (b, a) not in edge_set:
+            nxt.setdefault(a, []).append(b)
+    loops: list[list[int]] = []
+    visited: set[int] = set()
+    for start in sorted(nxt):
+        if start in visited or len(nxt[start]) != 1:
+            continue
+        loop, v, ok = [start], nxt[start][0], True
+        while v != start:
+            if v in visited or v not in nxt or len(nxt[v]) != 1 or len(loop) > len(nxt):
+                ok = False
+                break
+            loop.append(v)
+            v = nxt[v][0]
+        visited.update(loop)
+        if ok and len(loop) >= 3:
+            loops.append(loop)
+    return loops
+
+
+def cap_boundary_loops(mesh: trimesh.Trimesh, max_hole_edges: int = 64) -> tuple[trimesh.Trimesh, int]:
+    """Close small holes with a triangle fan around each hole's centroid.
+
+    Args:
+        mesh: Mesh with consistently wound faces (not modified).
+        max_hole_edges: Loops with more edges than this are left open.
+
+    Returns:
+        ``(capped_mesh, num_capped)``. Cap triangles run against the loop's face-edge direction,
+        so they continue the winding of the surrounding surface.
+    """
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    new_vertices, new_faces = [vertices], [faces]
+    next_id, capped = len(vertices), 0
+    for loop in _boundary_loops(faces):
+        if len(loop) > max_hole_edges:
+            continue
+        centre = vertices[loop].mean(axis=0)
+        ids = np.asarray(loop, dtype=np.int64)
+        # Boundary edge (a, b) belongs to a face; the cap uses (b, a, centre).
+        fan = np.stack([np.roll(ids, -1), ids, np.full_like(ids, next_id)], axis=1)
+        new_vertices.append(centre[None])
+        new_faces.append(fan)
+        next_id += 1
+        capped += 1
+    out = trimesh.Trimesh(np.concatenate(new_vertices), np.concatenate(new_faces), process=False)
+    return out, capped
+
+
+def _orient_outward(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """Make winding consistent per body and outward (positive volume) where watertight."""
+    mesh = mesh.copy()
+    trimesh.repair.fix_normals(mesh, multibody=True)
+    if mesh.is_watertight and mesh.volume < 0:
+        mesh.invert()
+    return mesh
+
+
+def _union_bodies(mesh: trimesh.Trimesh) -> trimesh.Trimesh | None:
+    """Union the connected components with manifold3d; None if that fails or is not closed."""
+    bodies = mesh.split(only_watertight=False)
+    if len(bodies) < 2 or not all(b.is_watertight for b in bodies):
+        return None
+    try:
+        union = trimesh.boolean.union([_orient_outward(b) for b in bodies], engine="manifold")
+    except Exception as err:  # manifold3d raises several error types on bad input
+        logger.info("manifold union failed: %s", err)
+        return None
+    if not isinstance(union, trimesh.Trimesh) or len(union.faces) == 0 or not union.is_watertight:
+        return None
+    return _orient_outward(clean_mesh(union))
+
+
+def repair_mesh(mesh: trimesh.Trimesh, name: str = "mesh", max_hole_edges: int = 64) -> RepairResult:
+    """Turn a cleaned mesh into a single watertight, outward-wound volume where possible.
+
+    Args:
+        mesh: Output of ``clean_mesh`` (not modified).
+        name: Used in log and warning messages.
+        max_hole_edges: Largest boundary loop that is capped.
+
+    Returns:
+        The repaired mesh with flags. Watertight inputs made of one body come back unchanged
+        except for the winding fix. The convex hull is used only as a last resort, with a warning.
+    """
+    steps: list[str] = []
+    out = _orient_outward(mesh)
+    if not out.is_watertight:
+        capped, num = cap_boundary_loops(out, max_hole_edges)
+        if num:
+            out = _orient_outward(clean_mesh(capped))
+            steps.append(f"capped {num} hole(s)")
+    union = _union_bodies(out)  # None unless there are several bodies, all closed
+    if union is not None:
+        out = union
+        steps.append("manifold union of bodies")
+    if not out.is_watertight:
+        warnings.warn(
+            f"{name}: could not make the mesh watertight (hole capping and union failed); "
+            "using its convex hull instead, so concavities are lost. Repair the file "
+            "(e.g. close it in Blender or MeshLab) for exact geometry.",
+            stacklevel=3,
+        )
+        out = _orient_outward(clean_mesh(out.convex_hull))
+        steps.append("convex hull")
+    if steps:
+        logger.info("%s: repaired mesh (%s)", name, ", ".join(steps))
+    return RepairResult(mesh=out, watertight=bool(out.is_watertight), repaired=bool(steps), steps=tuple(steps))

@@ -1,0 +1,47 @@
+"""Contact-map values, noise floor, binarisation and the batched map vs a loop."""
+
+from __future__ import annotations
+
+import torch
+
+from c2g_core.geometry import binarize_contact, compute_contact_map, contact_from_distance, remove_noise
+
+
+def test_contact_values_match_the_paper() -> None:
+    d = torch.tensor([0.0, 0.0025, 0.005, 0.01, 0.02, 0.03], dtype=torch.float64)
+    c = contact_from_distance(d)
+    expected = torch.tensor([1.0, 0.755, 0.538, 0.238, 0.036, 0.005], dtype=torch.float64)
+    torch.testing.assert_close(c, expected, atol=1e-3, rtol=0)
+    # Same as the sigmoid form in the official code: 1 - 2 (sigmoid(2 d_cm) - 0.5).
+    torch.testing.assert_close(c, 1 - 2 * (torch.sigmoid(2 * 100 * d) - 0.5))
+
+
+def test_remove_noise_and_binarize() -> None:
+    c = torch.tensor([0.0, 0.04, 0.05, 0.0501, 0.39, 0.4, 0.9])
+    assert torch.equal(remove_noise(c), torch.tensor([0.0, 0.0, 0.0, 0.0501, 0.39, 0.4, 0.9]))
+    assert binarize_contact(c).tolist() == [False, False, False, False, False, True, True]
+    # Thresholds in distance terms: 0.05 floor at 1.83 cm, 0.4 threshold at 0.693 cm.
+    kept = remove_noise(contact_from_distance(torch.tensor([0.0182, 0.0184])))
+    assert kept[0] > 0.05 and kept[1] == 0.0
+    assert contact_from_distance(torch.tensor(0.00692)) >= 0.4 > contact_from_distance(torch.tensor(0.00694))
+
+
+def test_compute_contact_map_matches_loop_and_subset() -> None:
+    gen = torch.Generator().manual_seed(3)
+    pts = (0.05 * torch.randn(2, 15, 3, generator=gen, dtype=torch.float64)).requires_grad_()
+    hand = (0.05 * torch.randn(2, 40, 3, generator=gen, dtype=torch.float64)).requires_grad_()
+    ids = torch.tensor([0, 5, 7, 39])
+    for sel in (None, ids):
+        c = compute_contact_map(pts, hand, vert_ids=sel)
+        g_fast = torch.autograd.grad(c.sum(), (pts, hand))
+        ref_hand = hand if sel is None else hand[:, sel]
+        loop = torch.stack(
+            [
+                torch.stack([1 - torch.tanh(100 * (ref_hand[b] - pts[b, i]).norm(dim=-1).min()) for i in range(15)])
+                for b in range(2)
+            ]
+        )
+        g_slow = torch.autograd.grad(loop.sum(), (pts, hand))
+        torch.testing.assert_close(c, loop)
+        for a, b in zip(g_fast, g_slow, strict=True):
+            torch.testing.assert_close(a, b)

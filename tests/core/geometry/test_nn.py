@@ -1,0 +1,69 @@
+"""nearest_points / knn vs a naive loop, forward and backward, and the memory bound."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from c2g_core.geometry import gather_points, knn, nearest_points
+
+
+def _naive_nearest(q: torch.Tensor, r: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    dists, idx = [], []
+    for b in range(q.shape[0]):
+        db, ib = [], []
+        for i in range(q.shape[1]):
+            d = torch.stack([torch.linalg.vector_norm(q[b, i] - r[b, j]) for j in range(r.shape[1])])
+            j = int(torch.argmin(d.detach()))
+            db.append(d[j])
+            ib.append(j)
+        dists.append(torch.stack(db))
+        idx.append(torch.tensor(ib))
+    return torch.stack(dists), torch.stack(idx)
+
+
+@pytest.mark.parametrize("max_block", [7, 1 << 24])  # tiny block forces one query per chunk
+def test_nearest_points_matches_naive_loop(max_block: int) -> None:
+    gen = torch.Generator().manual_seed(1)
+    q = torch.randn(2, 9, 3, generator=gen, dtype=torch.float64, requires_grad=True)
+    r = torch.randn(2, 13, 3, generator=gen, dtype=torch.float64, requires_grad=True)
+    w = torch.randn(2, 9, generator=gen, dtype=torch.float64)
+
+    fast = nearest_points(q, r, max_block=max_block)
+    gq_fast, gr_fast = torch.autograd.grad((fast.dists * w).sum(), (q, r))
+    slow_d, slow_i = _naive_nearest(q, r)
+    gq_slow, gr_slow = torch.autograd.grad((slow_d * w).sum(), (q, r))
+
+    assert torch.equal(fast.idx, slow_i)
+    torch.testing.assert_close(fast.dists, slow_d)
+    torch.testing.assert_close(gq_fast, gq_slow)
+    torch.testing.assert_close(gr_fast, gr_slow)
+
+
+def test_knn_matches_sorted_distances() -> None:
+    gen = torch.Generator().manual_seed(2)
+    q = torch.randn(3, 20, 3, generator=gen, dtype=torch.float64)
+    r = torch.randn(3, 31, 3, generator=gen, dtype=torch.float64)
+    res = knn(q, r, k=4, max_block=50)
+    full = torch.cdist(q, r, compute_mode="donot_use_mm_for_euclid_dist")
+    ref_d, ref_i = full.sort(dim=-1)
+    torch.testing.assert_close(res.dists, ref_d[..., :4])
+    assert torch.equal(res.idx, ref_i[..., :4])
+    torch.testing.assert_close(gather_points(r, res.idx[..., 0]), r[torch.arange(3)[:, None], ref_i[..., 0]])
+
+
+def test_nearest_zero_distance_has_finite_gradient() -> None:
+    r = torch.randn(1, 5, 3, dtype=torch.float64, requires_grad=True)
+    q = r.detach().clone().requires_grad_()
+    res = nearest_points(q, r)
+    assert torch.allclose(res.dists, torch.zeros(1, 5, dtype=torch.float64))
+    gq, gr = torch.autograd.grad(res.dists.sum(), (q, r))
+    assert torch.isfinite(gq).all() and torch.isfinite(gr).all()
+
+
+def test_bad_shapes_raise() -> None:
+    # A batch mismatch is a ValueError, or a TypeError from jaxtyping's runtime shape check.
+    with pytest.raises((ValueError, TypeError)):
+        nearest_points(torch.zeros(2, 3, 3), torch.zeros(1, 4, 3))
+    with pytest.raises(ValueError):
+        knn(torch.zeros(1, 3, 3), torch.zeros(1, 4, 3), k=5)
