@@ -28,14 +28,16 @@ from c2g_core.hand.topology import (
     TIP_ORDER,
 )
 
-# Suggested default limits (degrees), hand_model.md §3: per joint kind (twist, spread, bend) as (lo, hi).
+# Default limits (degrees), hand_model.md §3, per joint kind (twist, spread, bend) as (lo, hi). Twist and spread of
+# the hinge joints allow ±8° (the document suggests ±3°) so MANO-convention flexion about +z, a few degrees off the
+# anatomical bend axis of a splayed finger, is not penalised.
 _FINGER_MCP_SPREAD = {1: 20.0, 4: 15.0, 10: 15.0, 7: 25.0}
 _LIMITS_DEG: dict[str, tuple[tuple[float, float], tuple[float, float], tuple[float, float]]] = {
-    "finger_pip": ((-3, 3), (-3, 3), (0, 105)),
-    "finger_dip": ((-3, 3), (-3, 3), (-5, 85)),
+    "finger_pip": ((-8, 8), (-8, 8), (0, 105)),
+    "finger_dip": ((-8, 8), (-8, 8), (-5, 85)),
     "thumb_cmc": ((-30, 30), (-15, 50), (-15, 50)),
     "thumb_mcp": ((-5, 5), (-10, 10), (-10, 60)),
-    "thumb_ip": ((-3, 3), (-3, 3), (-15, 85)),
+    "thumb_ip": ((-8, 8), (-8, 8), (-15, 85)),
 }
 
 
@@ -61,15 +63,19 @@ def palm_axes(joints: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return distal, radial, palmar
 
 
-def joint_frames_from_rest(joints: np.ndarray, tips: np.ndarray) -> np.ndarray:
-    """Anatomical frames (16, 3, 3) with columns (twist, spread, bend); the wrist gets the identity."""
+def joint_frames_from_rest(joints: np.ndarray, tips: np.ndarray | None = None) -> np.ndarray:
+    """Anatomical frames (16, 3, 3) with columns (twist, spread, bend); the wrist gets the identity.
+
+    ``tips`` is accepted for API symmetry but unused: the distal joint continues its parent bone.
+    """
+    del tips
     _, radial, palmar = palm_axes(joints)
     frames = np.tile(np.eye(3), (NUM_JOINTS, 1, 1))
     for part, chain in PART_JOINTS.items():
         ends = [*chain[1:], None]
         for j, child in zip(chain, ends):
-            tip = tips[TIP_ORDER.index(part)] if child is None else joints[child]
-            twist = _unit(tip - joints[j])
+            # The distal joint continues its parent bone (a tip vertex sits off-axis, on the pad or nail).
+            twist = _unit(joints[j] - joints[PARENTS[j]]) if child is None else _unit(joints[child] - joints[j])
             b0 = palmar if part == THUMB else radial
             bend = _unit(b0 - b0.dot(twist) * twist)
             spread = np.cross(bend, twist)
@@ -87,7 +93,7 @@ def default_joint_limits() -> np.ndarray:
             spec = _LIMITS_DEG[("thumb_cmc", "thumb_mcp", "thumb_ip")[k]]
         elif k == 0:
             s = _FINGER_MCP_SPREAD[j]
-            spec = ((-5, 5), (-s, s), (-15, 90))
+            spec = ((-8, 8), (-s, s), (-15, 90))
         else:
             spec = _LIMITS_DEG[("finger_pip", "finger_dip")[k - 1]]
         lim[j - 1] = np.deg2rad(np.asarray(spec, dtype=np.float64))

@@ -67,7 +67,8 @@ def close_boundary_loops(faces: np.ndarray) -> np.ndarray:
         faces: (F, 3) triangle indices of an oriented mesh whose only holes are simple loops (MANO's wrist).
 
     Returns:
-        (F + k, 3) faces; the mesh is closed if the input was a manifold with boundary loops.
+        (F + k, 3) faces; the mesh is closed if the input was a manifold with boundary loops. Input that is not such a
+        mesh (e.g. random test data) is returned unchanged.
     """
     faces = np.asarray(faces, dtype=np.int64)
     directed = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
@@ -76,6 +77,8 @@ def close_boundary_loops(faces: np.ndarray) -> np.ndarray:
     if not boundary:
         return faces
     nxt = {a: b for a, b in boundary}
+    if len(nxt) != len(boundary) or len(set(nxt.values())) != len(boundary):
+        return faces  # not a manifold with simple boundary loops: leave it open
     caps: list[list[int]] = []
     seen: set[int] = set()
     for start in list(nxt):
@@ -83,7 +86,9 @@ def close_boundary_loops(faces: np.ndarray) -> np.ndarray:
             continue
         loop = [start]
         seen.add(start)
-        while (v := nxt[loop[-1]]) != start:
+        while (v := nxt.get(loop[-1], start)) != start:
+            if v in seen:
+                return faces
             loop.append(v)
             seen.add(v)
         # Boundary edges run a->b inside the mesh; the cap must traverse them b->a.

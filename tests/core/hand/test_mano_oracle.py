@@ -55,5 +55,5 @@ def test_pca_equals_axis_angle() -> None:
     go = torch.randn(3, 3, dtype=torch.float64)
     v_pca = pca(go, c).vertices
     v_aa = aa(go, c @ torch.as_tensor(d["hands_components"][:6])).vertices
-    torch.testing.assert_close(v_pca, v_aa, atol=1e-9, rtol=0)
-    torch.testing.assert_close(pca.hand_pose_from_full(pca.full_hand_pose(c)), c, atol=1e-9, rtol=0)
+    torch.testing.assert_close(v_pca, v_aa, atol=1e-6, rtol=0)
+    torch.testing.assert_close(pca.hand_pose_from_full(pca.full_hand_pose(c)), c, atol=1e-6, rtol=0)

@@ -1,0 +1,1 @@
+"""The ``c2g`` command and its subcommands (one module each)."""

@@ -1,0 +1,33 @@
+"""Architecture invariants: the core never pulls in the viewer or the simulator, and the CLI answers --help."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_core_imports_neither_viser_nor_pybullet() -> None:
+    code = (
+        "import sys, c2g_core, c2g_core.hand, c2g_core.geometry, c2g_core.data, c2g_core.structs;"
+        "bad = [m for m in ('viser', 'pybullet') if m in sys.modules]; print(bad); sys.exit(bool(bad))"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+def test_core_source_never_mentions_the_viewer() -> None:
+    for path in (ROOT / "c2g_core").rglob("*.py"):
+        text = path.read_text()
+        assert "import viser" not in text and "from viser" not in text, path
+        assert "c2g_viz" not in text, path
+
+
+@pytest.mark.parametrize("cmd", [["c2g", "--help"], ["c2g", "convert-mano", "--help"], ["c2g-viz", "--help"]])
+def test_cli_help(cmd: list[str]) -> None:
+    exe = Path(sys.executable).parent / cmd[0]
+    out = subprocess.run([str(exe), *cmd[1:]], check=True, capture_output=True, text=True)
+    assert "usage" in out.stdout.lower()
