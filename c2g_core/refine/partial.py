@@ -1,0 +1,243 @@
+"""Penetration-aware partial (PAP) and global refinement of predicted grasps (paper §3.3).
+
+``refine_grasp`` minimises ``w_cst·L_cst + w_ptr·L_ptr + w_reg·‖θ − θ0‖`` with Adam over the blocks chosen by
+:func:`~c2g_core.refine.selection.select_blocks` (PAP), over all blocks (global), or over none. Frozen blocks keep
+their values exactly: their gradients are masked and their values restored after every step.
+
+Batching: the loss is summed over grasps and Adam is element-wise, so refining a batch gives the same result as
+refining each grasp alone.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from typing import Callable, Literal
+
+import numpy as np
+import torch
+from jaxtyping import Float
+from torch import Tensor
+
+from c2g_core.geometry.sdf import SdfGrid
+from c2g_core.hand.model import HandModel
+from c2g_core.hand.topology import PART_NAMES
+from c2g_core.losses.consistency import contact_consistency_loss
+from c2g_core.losses.penetration import penetration_loss
+from c2g_core.refine.selection import (
+    NUM_BLOCKS,
+    SELECTION_PRESETS,
+    SelectionConfig,
+    parameter_masks,
+    select_blocks,
+)
+from c2g_core.structs import HandParams
+
+log = logging.getLogger(__name__)
+
+RefineMode = Literal["pap", "global", "none"]
+
+
+@dataclasses.dataclass(frozen=True)
+class RefineConfig:
+    """Refinement settings (defaults: the paper)."""
+
+    mode: RefineMode = "pap"
+    """'pap' (penetration-aware partial), 'global' (all parameters) or 'none'."""
+    steps: int = 200
+    """Adam steps."""
+    lr: float = 2e-4
+    """Adam learning rate."""
+    w_cst: float = 0.1
+    """Weight of the contact-consistency loss ‖C′ − C″‖²."""
+    w_ptr: float = 2.0
+    """Weight of the penetration loss (object points inside the hand)."""
+    w_reg: float = 0.2
+    """Weight of ‖θ − θ0‖, the pull towards GraspNet's pose (L2 norm over the free parameters)."""
+    w_hand_sdf: float = 0.0
+    """Extra weight on Σ relu(−sdf) of hand vertices inside the object (not in the paper; 0 keeps it out)."""
+    penetration_form: Literal["paper", "code"] = "paper"
+    """'paper': mean distance over interior points; 'code': sum of squared distances."""
+    consistency_on_prior: bool = True
+    """Measure C″ against the hand's contact-prone prior vertices (paper) instead of all vertices (code)."""
+    selection: SelectionConfig = SelectionConfig()
+    """Part-selection thresholds (PAP only)."""
+    inside_margin_m: float = 0.0
+    """A hand vertex counts as penetrating when its SDF is below −margin (metres)."""
+
+
+def refine_preset(name: str) -> RefineConfig:
+    """``paper`` or ``official`` (the official code's PAP selection thresholds)."""
+    return RefineConfig(selection=SELECTION_PRESETS[name][1])
+
+
+@dataclasses.dataclass(frozen=True)
+class RefineTrajectory:
+    """Everything recorded per step (index 0 = before the first step); arrays are numpy, step-major."""
+
+    global_orient: np.ndarray  # (T+1, B, 3)
+    hand_pose: np.ndarray  # (T+1, B, 45)
+    transl: np.ndarray  # (T+1, B, 3)
+    part_counts: np.ndarray  # (T+1, B, 6) penetrating hand vertices per part (palm, thumb, ..., pinky)
+    part_depth_m: np.ndarray  # (T+1, B, 6) deepest penetration per part, metres
+    active_blocks: np.ndarray  # (T+1, B, 7) blocks being optimised (see selection.BLOCK_NAMES)
+    losses: dict[str, np.ndarray]  # name -> (T+1, B)
+
+    @property
+    def num_steps(self) -> int:
+        return self.global_orient.shape[0] - 1
+
+
+@dataclasses.dataclass(frozen=True)
+class RefineResult:
+    """Refined parameters, the blocks that were optimised and, when recorded, the trajectory."""
+
+    params: HandParams
+    active_blocks: Tensor  # (B, 7) bool
+    diverged: Tensor  # (B,) bool: the grasp hit a non-finite value and was reset to its last finite state
+    trajectory: RefineTrajectory | None
+
+
+@dataclasses.dataclass(frozen=True)
+class PartPenetration:
+    counts: Tensor  # (B, 6) int
+    depth_m: Tensor  # (B, 6)
+
+
+def part_penetration(
+    hand_verts: Float[Tensor, "batch num_verts 3"], parts: Tensor, sdf: SdfGrid, margin_m: float = 0.0
+) -> PartPenetration:
+    """Count the hand vertices inside the object (SDF grid) and their deepest penetration, per part."""
+    with torch.no_grad():
+        d = sdf.query(hand_verts)  # (B, V), negative inside
+        inside = d < -margin_m
+        onehot = torch.nn.functional.one_hot(parts.long(), len(PART_NAMES)).to(d.dtype)  # (V, 6)
+        counts = (inside.to(d.dtype) @ onehot).round().long()
+        depth = torch.relu(-d)[..., None] * onehot * inside[..., None]
+        return PartPenetration(counts=counts, depth_m=depth.amax(dim=1))
+
+
+def _loss_terms(
+    hand: HandModel, params: list[Tensor], init: list[Tensor], points: Tensor, contact: Tensor, sdf: SdfGrid,
+    cfg: RefineConfig,
+) -> tuple[dict[str, Tensor], Tensor]:
+    go, hp, tr = params
+    out = hand(go, hp, transl=tr)
+    verts = out.vertices
+    terms = {
+        "consistency": contact_consistency_loss(contact, points, verts, hand.prior_ids if cfg.consistency_on_prior
+                                                else None),
+        "penetration": penetration_loss(points, verts, hand.faces, form=cfg.penetration_form),
+        "regulariser": torch.cat([p - p0 for p, p0 in zip(params, init)], dim=1).square().sum(1).add(1e-12).sqrt(),
+        "hand_in_object": torch.relu(-sdf.query(verts)).sum(1),
+    }  # fmt: skip
+    return terms, verts
+
+
+def _weighted(terms: dict[str, Tensor], cfg: RefineConfig) -> Tensor:
+    return (cfg.w_cst * terms["consistency"] + cfg.w_ptr * terms["penetration"] + cfg.w_reg * terms["regulariser"]
+            + cfg.w_hand_sdf * terms["hand_in_object"])  # fmt: skip
+
+
+def refine_grasp(
+    hand: HandModel,
+    params: HandParams,
+    points: Float[Tensor, "batch num_points 3"],
+    contact: Float[Tensor, "batch num_points"],
+    sdf: SdfGrid,
+    cfg: RefineConfig = RefineConfig(),
+    *,
+    record: bool = False,
+    on_step: Callable[[int, HandParams, dict[str, Tensor]], None] | None = None,
+) -> RefineResult:
+    """Refine a batch of grasps of one object.
+
+    Args:
+        hand: the hand model (any vertex count).
+        params: GraspNet's prediction (θ0), object frame.
+        points: object points (B, N, 3) (the same cloud repeated is fine).
+        contact: the target contact map C′ per grasp.
+        sdf: the object's SDF grid (negative inside), used to find penetrating hand vertices.
+        cfg: weights, steps and the selection rule.
+        record: keep the full per-step trajectory.
+        on_step: called after every step with (step, params, per-grasp loss terms) — e.g. to animate a viewer.
+
+    Returns:
+        A :class:`RefineResult`; never contains NaN (diverging grasps are reset to their last finite state).
+    """
+    init = [params.global_orient.detach().float(), params.hand_pose.detach().float(), params.transl.detach().float()]
+    b = init[0].shape[0]
+    parts = hand.parts
+    with torch.no_grad():
+        v0 = hand(init[0], init[1], transl=init[2]).vertices
+    pen0 = part_penetration(v0, parts, sdf, cfg.inside_margin_m)
+    if cfg.mode == "pap":
+        blocks = select_blocks(pen0.counts, cfg.selection)
+    elif cfg.mode == "global":
+        blocks = torch.ones(b, NUM_BLOCKS, dtype=torch.bool)
+    elif cfg.mode == "none":
+        blocks = torch.zeros(b, NUM_BLOCKS, dtype=torch.bool)
+    else:
+        raise ValueError(f"unknown refinement mode {cfg.mode!r}; use 'pap', 'global' or 'none'")
+    m_go, m_tr, m_hp = parameter_masks(blocks)
+    masks = [m_go, m_hp, m_tr]
+    free = [p.clone().requires_grad_(True) for p in init]
+    last_good = [p.detach().clone() for p in init]
+    diverged = torch.zeros(b, dtype=torch.bool)
+    steps = cfg.steps if cfg.mode != "none" and bool(blocks.any()) else 0
+    opt = torch.optim.Adam(free, lr=cfg.lr) if steps else None
+
+    rec: dict[str, list] = {k: [] for k in ("go", "hp", "tr", "counts", "depth", "blocks")}
+    rec_losses: dict[str, list[np.ndarray]] = {}
+
+    def _record(terms: dict[str, Tensor], verts: Tensor) -> None:
+        if not record:
+            return
+        pen = part_penetration(verts.detach(), parts, sdf, cfg.inside_margin_m)
+        for key, value in zip(("go", "hp", "tr"), free):
+            rec[key].append(value.detach().numpy().copy())
+        rec["counts"].append(pen.counts.numpy())
+        rec["depth"].append(pen.depth_m.numpy())
+        rec["blocks"].append(blocks.numpy().copy())
+        for name, value in terms.items():
+            rec_losses.setdefault(name, []).append(value.detach().numpy().copy())
+        rec_losses.setdefault("total", []).append(_weighted(terms, cfg).detach().numpy().copy())
+
+    terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg)
+    _record(terms, verts)
+    for step in range(steps):
+        assert opt is not None
+        opt.zero_grad(set_to_none=False)
+        loss = _weighted(terms, cfg)
+        finite = torch.isfinite(loss)
+        torch.where(finite & ~diverged, loss, torch.zeros_like(loss)).sum().backward()
+        with torch.no_grad():
+            for p, m in zip(free, masks):
+                p.grad.mul_(m & ~diverged[:, None])
+                p.grad.nan_to_num_(0.0, 0.0, 0.0)
+        opt.step()
+        with torch.no_grad():
+            bad = ~finite.clone()
+            for p, p0, m in zip(free, init, masks):
+                p.copy_(torch.where(m, p, p0))  # frozen blocks keep their exact values
+                bad |= ~torch.isfinite(p).all(1)
+            if bad.any():
+                log.warning("refinement diverged for %d grasp(s) at step %d: reset", int(bad.sum()), step)
+                diverged |= bad
+            for p, good in zip(free, last_good):
+                p.copy_(torch.where(diverged[:, None], good, p))
+                good.copy_(p)
+        terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg)
+        _record(terms, verts)
+        if on_step is not None:
+            on_step(step + 1, HandParams(*(free[i].detach() for i in (0, 1, 2))), {k: v.detach() for k, v in
+                                                                                     terms.items()})
+    out = HandParams(global_orient=free[0].detach(), hand_pose=free[1].detach(), transl=free[2].detach())
+    traj = None
+    if record:
+        traj = RefineTrajectory(
+            global_orient=np.stack(rec["go"]), hand_pose=np.stack(rec["hp"]), transl=np.stack(rec["tr"]),
+            part_counts=np.stack(rec["counts"]), part_depth_m=np.stack(rec["depth"]),
+            active_blocks=np.stack(rec["blocks"]), losses={k: np.stack(v) for k, v in rec_losses.items()},
+        )  # fmt: skip
+    return RefineResult(params=out, active_blocks=blocks, diverged=diverged, trajectory=traj)

@@ -1,0 +1,88 @@
+"""PAP / global refinement: masking, trajectory, batching, NaN safety."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+import torch
+
+from c2g_core.geometry import build_sdf_grid, compute_contact_map, load_object
+from c2g_core.hand import default_hand
+from c2g_core.hand.topology import INDEX, finger_pose_slice
+from c2g_core.refine import RefineConfig, part_penetration, refine_grasp
+from c2g_core.structs import HandParams
+
+
+@pytest.fixture(scope="module")
+def scene():
+    obj = load_object("sphere")  # a solid 6 cm ball centred at the origin
+    sdf = build_sdf_grid(obj)
+    hand = default_hand()
+    points = torch.tensor(obj.points)[None]
+    hp = torch.zeros(1, 45)
+    hp[0, finger_pose_slice(INDEX)] = torch.tensor([0, 0, 0.5] * 3)
+    with torch.no_grad():
+        tip = hand(torch.zeros(1, 3), hp).vertices[0, hand.tip_ids[1]]
+    # Index tip 6 mm deep into the ball's top; nothing else touches it.
+    params = HandParams(torch.zeros(1, 3), hp, (torch.tensor([0.0, 0.024, 0.0]) - tip)[None])
+    with torch.no_grad():
+        verts = hand(params.global_orient, params.hand_pose, transl=params.transl).vertices
+    contact = compute_contact_map(points, verts)
+    return hand, sdf, points, params, contact
+
+
+def test_pap_frees_only_the_penetrating_finger_and_freezes_the_rest_exactly(scene) -> None:
+    hand, sdf, points, params, contact = scene
+    pen = part_penetration(hand(params.global_orient, params.hand_pose, transl=params.transl).vertices, hand.parts, sdf)
+    assert pen.counts[0, 2] > 0 and pen.counts[0].sum() == pen.counts[0, 2]  # only the index penetrates
+    res = refine_grasp(hand, params, points, contact, sdf, RefineConfig(steps=200))
+    assert res.active_blocks[0].tolist() == [False, False, False, True, False, False, False]
+    sl = finger_pose_slice(INDEX)
+    frozen = torch.ones(45, dtype=torch.bool)
+    frozen[sl] = False
+    assert torch.equal(res.params.global_orient, params.global_orient)
+    assert torch.equal(res.params.transl, params.transl)
+    assert torch.equal(res.params.hand_pose[:, frozen], params.hand_pose[:, frozen])
+    assert not torch.equal(res.params.hand_pose[:, sl], params.hand_pose[:, sl])
+
+
+def test_trajectory_record(scene) -> None:
+    hand, sdf, points, params, contact = scene
+    cfg = RefineConfig(steps=12, mode="global", w_hand_sdf=1.0)
+    seen: list[int] = []
+    res = refine_grasp(hand, params, points, contact, sdf, cfg, record=True, on_step=lambda s, p, t: seen.append(s))
+    tr = res.trajectory
+    assert tr is not None and tr.num_steps == 12 and seen == list(range(1, 13))
+    assert tr.hand_pose.shape == (13, 1, 45) and tr.part_counts.shape == (13, 1, 6)
+    assert tr.active_blocks.shape == (13, 1, 7) and tr.active_blocks.all()
+    assert set(tr.losses) >= {"consistency", "penetration", "regulariser", "total"}
+    torch.testing.assert_close(torch.tensor(tr.hand_pose[-1]), res.params.hand_pose)
+    assert tr.losses["regulariser"][0, 0] < 1e-5 < tr.losses["regulariser"][-1, 0]
+    # the hand leaves the object: fewer penetrating vertices than at the start
+    assert tr.part_counts[-1].sum() < tr.part_counts[0].sum()
+
+
+def test_batched_equals_one_by_one(scene) -> None:
+    hand, sdf, points, params, contact = scene
+    shifted = HandParams(params.global_orient, params.hand_pose, params.transl + torch.tensor([[0.0, 0.003, 0.0]]))
+    batch = HandParams(*(torch.cat([getattr(params, k), getattr(shifted, k)]) for k in
+                         ("global_orient", "hand_pose", "transl")))  # fmt: skip
+    cfg = RefineConfig(steps=15, mode="global")
+    both = refine_grasp(hand, batch, points.expand(2, -1, -1), contact.expand(2, -1), sdf, cfg)
+    one = refine_grasp(hand, shifted, points, contact, sdf, cfg)
+    torch.testing.assert_close(both.params.hand_pose[1:], one.params.hand_pose, atol=1e-6, rtol=0)
+    torch.testing.assert_close(both.params.transl[1:], one.params.transl, atol=1e-7, rtol=0)
+
+
+def test_none_mode_and_nan_safety(scene) -> None:
+    hand, sdf, points, params, contact = scene
+    res = refine_grasp(hand, params, points, contact, sdf, RefineConfig(mode="none"))
+    assert torch.equal(res.params.hand_pose, params.hand_pose)
+    bad = HandParams(params.global_orient, params.hand_pose, params.transl)
+    nan_contact = contact.clone()
+    nan_contact[0, 0] = float("nan")
+    res = refine_grasp(hand, bad, points, nan_contact, sdf, dataclasses.replace(RefineConfig(), mode="global",
+                                                                                steps=5))
+    assert res.diverged.all()
+    assert torch.isfinite(res.params.hand_pose).all() and torch.isfinite(res.params.transl).all()
