@@ -55,3 +55,23 @@ class GraspSample(NamedTuple):
     hand_pose: np.ndarray  # (45,) float32, absolute articulation
     transl: np.ndarray  # (3,) float32
     hand_verts: np.ndarray  # (V, 3) float32, the posed hand in the object frame
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspResult:
+    """K grasps of one object, numpy, object frame (metres); the arrays of ``grasps.npz``."""
+
+    hand_verts: np.ndarray  # (K, V, 3) float32
+    hand_faces: np.ndarray  # (F, 3) int64, closed and watertight
+    global_orient: np.ndarray  # (K, 3) float32
+    hand_pose: np.ndarray  # (K, 45) float32, absolute articulation
+    transl: np.ndarray  # (K, 3) float32
+    contact: np.ndarray  # (K, N) float32, the contact map each grasp was predicted from
+    points: np.ndarray  # (N, 3) float32
+    latents: np.ndarray | None = None  # (K, latent_dim), when sampled from the ContactCVAE
+    refined_blocks: np.ndarray | None = None  # (K, 7) bool, the blocks the refinement optimised
+    diverged: np.ndarray | None = None  # (K,) bool
+    timings_s: dict[str, float] = dataclasses.field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.hand_verts.shape[0])

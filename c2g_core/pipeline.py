@@ -1,0 +1,234 @@
+"""``GraspEngine``: the hand model and the three networks loaded once, and the pipeline as pure batched calls.
+
+Every call takes an :class:`~c2g_core.geometry.ObjectMesh` (from ``load_object``) and works in its (centred)
+object frame; per-object data (point tensor, SDF grid, ContactCVAE condition features) is cached by object.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import threading
+import time
+from collections import OrderedDict
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import torch
+from jaxtyping import Float
+
+from c2g_core.geometry.objects import ObjectMesh
+from c2g_core.geometry.sdf import SdfGrid, build_sdf_grid
+from c2g_core.hand.mano import default_hand
+from c2g_core.hand.model import HandModel
+from c2g_core.networks import ContactCVAE, GraspNet, Param2Mesh
+from c2g_core.networks.contact_cvae import ConditionFeatures
+from c2g_core.refine import RefineConfig, RefineResult, refine_grasp
+from c2g_core.structs import GraspResult, HandParams
+
+log = logging.getLogger(__name__)
+
+ASSETS = Path(__file__).resolve().parents[1] / "assets"
+DEFAULT_CHECKPOINT_DIR = ASSETS / "checkpoints"
+CHECKPOINT_FILES = {"contact": "contact_cvae.safetensors", "grasp": "graspnet.safetensors",
+                    "param2mesh": "param2mesh.safetensors"}  # fmt: skip
+
+
+@dataclasses.dataclass
+class _ObjectCache:
+    points: torch.Tensor  # (1, N, 3)
+    sdf: SdfGrid
+    condition: ConditionFeatures
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspPrediction:
+    """GraspNet's hands for a batch of contact maps (object frame)."""
+
+    params: HandParams
+    vertices: np.ndarray  # (K, V, 3)
+
+
+def slerp(z_a: np.ndarray, z_b: np.ndarray, alphas: np.ndarray) -> np.ndarray:
+    """Spherical interpolation between two latent codes (linear where they are (anti)parallel)."""
+    na, nb = np.linalg.norm(z_a), np.linalg.norm(z_b)
+    cos = float(np.clip(z_a @ z_b / max(na * nb, 1e-12), -1.0, 1.0))
+    omega = np.arccos(cos)
+    if omega < 1e-4 or np.pi - omega < 1e-4:
+        return (1 - alphas)[:, None] * z_a + alphas[:, None] * z_b
+    s = np.sin(omega)
+    return (np.sin((1 - alphas) * omega) / s)[:, None] * z_a + (np.sin(alphas * omega) / s)[:, None] * z_b
+
+
+class GraspEngine:
+    """Stage 1 (ContactCVAE), stage 2 (GraspNet) and stage 3 (refinement) behind one object.
+
+    Thread-safe: calls are serialised by an internal lock, so one engine can serve several viewer clients.
+    """
+
+    def __init__(
+        self, hand: HandModel, cvae: ContactCVAE, graspnet: GraspNet, param2mesh: Param2Mesh | None = None,
+        *, sdf_resolution: int = 64, max_cached_objects: int = 16,
+    ) -> None:  # fmt: skip
+        self.hand = hand.eval()
+        self.cvae = cvae.eval()
+        self.graspnet = graspnet.eval()
+        self.param2mesh = param2mesh.eval() if param2mesh is not None else None
+        self.sdf_resolution = sdf_resolution
+        self._cache: OrderedDict[int, tuple[ObjectMesh, _ObjectCache]] = OrderedDict()
+        self._max_cached = max_cached_objects
+        self.lock = threading.RLock()
+
+    @classmethod
+    def from_pretrained(cls, checkpoint_dir: str | Path | None = None, hand: HandModel | None = None) -> GraspEngine:
+        """Load the shipped weights (``assets/checkpoints``) or those in ``checkpoint_dir``, with the default hand
+        unless ``hand`` is given."""
+        from c2g_core.train.checkpoint import load_model
+
+        directory = Path(checkpoint_dir) if checkpoint_dir is not None else DEFAULT_CHECKPOINT_DIR
+        missing = [f for k, f in CHECKPOINT_FILES.items() if k != "param2mesh" and not (directory / f).is_file()]
+        if missing:
+            raise FileNotFoundError(
+                f"no trained weights in '{directory}' (missing {missing}). Train them with `c2g train contact` and "
+                "`c2g train grasp`, or pass --checkpoint DIR holding contact_cvae.safetensors and graspnet.safetensors."
+            )
+        hand = hand if hand is not None else default_hand()
+        cvae = load_model(directory / CHECKPOINT_FILES["contact"])
+        grasp = load_model(directory / CHECKPOINT_FILES["grasp"], hand=hand)
+        p2m_path = directory / CHECKPOINT_FILES["param2mesh"]
+        p2m = load_model(p2m_path, hand=hand) if p2m_path.is_file() else None
+        assert isinstance(cvae, ContactCVAE) and isinstance(grasp, GraspNet)
+        return cls(hand, cvae, grasp, p2m if isinstance(p2m, Param2Mesh) else None)
+
+    # ------------------------------------------------------------------ per-object data
+    def _prepare(self, obj: ObjectMesh) -> _ObjectCache:
+        key = id(obj)
+        if key in self._cache and self._cache[key][0] is obj:
+            self._cache.move_to_end(key)
+            return self._cache[key][1]
+        points = torch.as_tensor(np.array(obj.points, dtype=np.float32))[None]
+        with torch.no_grad():
+            cond = self.cvae.condition(points)
+        entry = _ObjectCache(points=points, sdf=build_sdf_grid(obj, resolution=self.sdf_resolution), condition=cond)
+        self._cache[key] = (obj, entry)
+        while len(self._cache) > self._max_cached:
+            self._cache.popitem(last=False)
+        return entry
+
+    @property
+    def latent_dim(self) -> int:
+        return self.cvae.latent_dim
+
+    # ------------------------------------------------------------------ stage 1
+    def sample_latents(self, k: int, seed: int) -> Float[np.ndarray, "k latent_dim"]:
+        """Draw ``k`` latent codes z ~ N(0, I), deterministic for ``seed``."""
+        g = torch.Generator().manual_seed(int(seed))
+        return torch.randn(k, self.latent_dim, generator=g).numpy()
+
+    def encode_contact(self, obj: ObjectMesh, contact: Float[np.ndarray, "k num_points"]) -> np.ndarray:
+        """Posterior mean z of contact maps given on the object's sampled points."""
+        with self.lock, torch.no_grad():
+            c = self._prepare(obj)
+            contact_t = torch.as_tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
+            mu, _ = self.cvae.encode(c.points.expand(len(contact_t), -1, -1), contact_t)
+            return mu.numpy()
+
+    def decode_contact(self, obj: ObjectMesh, z: Float[np.ndarray, "k latent_dim"]) -> np.ndarray:
+        """Contact maps C′ (k, N) in [0, 1] on the object's sampled points for latent codes ``z``."""
+        with self.lock, torch.no_grad():
+            c = self._prepare(obj)
+            z_t = torch.as_tensor(np.asarray(z, dtype=np.float32)).reshape(-1, self.latent_dim)
+            k = z_t.shape[0]
+            cond = ConditionFeatures(c.condition.local.expand(k, -1, -1), c.condition.global_feat.expand(k, -1))
+            return self.cvae.decode(cond, z_t).numpy()
+
+    @staticmethod
+    def interpolate(
+        z_a: np.ndarray, z_b: np.ndarray, alphas: np.ndarray, method: Literal["linear", "slerp"] = "linear"
+    ) -> np.ndarray:
+        """Latent codes between ``z_a`` (α = 0) and ``z_b`` (α = 1)."""
+        alphas = np.asarray(alphas, dtype=np.float64).reshape(-1)
+        z_a, z_b = np.asarray(z_a, dtype=np.float64).reshape(-1), np.asarray(z_b, dtype=np.float64).reshape(-1)
+        if method == "linear":
+            out = (1 - alphas)[:, None] * z_a + alphas[:, None] * z_b
+        elif method == "slerp":
+            out = slerp(z_a, z_b, alphas)
+        else:
+            raise ValueError(f"unknown interpolation {method!r}; use 'linear' or 'slerp'")
+        return out.astype(np.float32)
+
+    # ------------------------------------------------------------------ stage 2
+    def predict_grasp(self, obj: ObjectMesh, contact: Float[np.ndarray, "k num_points"]) -> GraspPrediction:
+        """GraspNet's hand for each contact map (object frame)."""
+        with self.lock, torch.no_grad():
+            c = self._prepare(obj)
+            contact_t = torch.as_tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
+            pred = self.graspnet(c.points.expand(len(contact_t), -1, -1), contact_t)
+            return GraspPrediction(params=pred.params.detach(), vertices=pred.vertices.numpy())
+
+    def predict_param2mesh(self, obj: ObjectMesh, k: int, seed: int) -> GraspPrediction:
+        """The Param2Mesh baseline: hands sampled directly from its latent space."""
+        if self.param2mesh is None:
+            raise RuntimeError("no Param2Mesh weights were loaded (param2mesh.safetensors)")
+        with self.lock, torch.no_grad():
+            c = self._prepare(obj)
+            g = torch.Generator().manual_seed(int(seed))
+            pred = self.param2mesh.sample(c.points, k, generator=g)
+            return GraspPrediction(params=pred.params.detach(), vertices=pred.vertices.numpy())
+
+    def hand_vertices(self, params: HandParams) -> np.ndarray:
+        """Pose the engine's hand from absolute parameters."""
+        with torch.no_grad():
+            hp = self.hand.hand_pose_from_full(params.hand_pose.float())
+            return self.hand(params.global_orient.float(), hp, transl=params.transl.float()).vertices.numpy()
+
+    # ------------------------------------------------------------------ stage 3
+    def refine(
+        self, obj: ObjectMesh, contact: np.ndarray, params: HandParams,
+        mode: Literal["pap", "global", "none"] = "pap", steps: int = 200, record: bool = True,
+        cfg: RefineConfig | None = None, on_step=None,
+    ) -> RefineResult:  # fmt: skip
+        """Refine GraspNet's hands against the contact maps they came from (see :func:`refine_grasp`)."""
+        cfg = dataclasses.replace(cfg or RefineConfig(), mode=mode, steps=steps)
+        with self.lock:
+            c = self._prepare(obj)
+            contact_t = torch.as_tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
+            k = contact_t.shape[0]
+            full = HandParams(params.global_orient.float(), params.hand_pose.float(), params.transl.float())
+            # The optimiser works on the hand's own pose parametrisation (PCA/mean handled by the model).
+            hp = self.hand.hand_pose_from_full(full.hand_pose)
+            res = refine_grasp(self.hand, HandParams(full.global_orient, hp, full.transl), c.points.expand(k, -1, -1),
+                               contact_t, c.sdf, cfg, record=record, on_step=on_step)  # fmt: skip
+            out = res.params
+            absolute = HandParams(out.global_orient, self.hand.full_hand_pose(out.hand_pose), out.transl)
+            return dataclasses.replace(res, params=absolute)
+
+    # ------------------------------------------------------------------ everything
+    def synthesize(
+        self, obj: ObjectMesh, k: int, seed: int = 0, mode: Literal["pap", "global", "none"] = "pap",
+        steps: int = 200, cfg: RefineConfig | None = None,
+    ) -> GraspResult:  # fmt: skip
+        """Sample ``k`` contact maps, predict a hand for each and refine them; numpy in, numpy out."""
+        timings: dict[str, float] = {}
+        t = time.perf_counter()
+        z = self.sample_latents(k, seed)
+        contact = self.decode_contact(obj, z)
+        timings["contact_s"] = time.perf_counter() - t
+        t = time.perf_counter()
+        pred = self.predict_grasp(obj, contact)
+        timings["graspnet_s"] = time.perf_counter() - t
+        t = time.perf_counter()
+        res = self.refine(obj, contact, pred.params, mode=mode, steps=steps, record=False, cfg=cfg)
+        timings["refine_s"] = time.perf_counter() - t
+        verts = self.hand_vertices(res.params)
+        p = res.params.to_numpy()
+        result = GraspResult(
+            hand_verts=verts.astype(np.float32), hand_faces=self.hand.faces.numpy().astype(np.int64),
+            global_orient=p["global_orient"], hand_pose=p["hand_pose"], transl=p["transl"],
+            contact=contact.astype(np.float32), points=np.asarray(obj.points, dtype=np.float32), latents=z,
+            refined_blocks=res.active_blocks.numpy(), diverged=res.diverged.numpy(), timings_s=timings,
+        )  # fmt: skip
+        assert result.hand_verts.shape == (k, self.hand.num_verts, 3)
+        assert result.contact.shape == (k, len(obj.points))
+        return result

@@ -1,0 +1,62 @@
+"""GraspEngine end to end on untrained tiny networks (the shipped-weights checks live in the eval tests)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from c2g_core.geometry import load_object
+from c2g_core.hand import default_hand
+from c2g_core.networks import ContactCVAE, ContactCVAEConfig, GraspNet, GraspNetConfig, PointNetEncoderConfig
+from c2g_core.pipeline import GraspEngine
+
+
+def tiny_encoder(channels: int) -> PointNetEncoderConfig:
+    return PointNetEncoderConfig(in_channels=channels, widths=(16, 32, 64), input_transform=False)
+
+
+@pytest.fixture(scope="module")
+def engine() -> GraspEngine:
+    torch.manual_seed(0)
+    hand = default_hand()
+    cvae = ContactCVAE(ContactCVAEConfig(latent_dim=8, condition_encoder=tiny_encoder(3),
+                                         posterior_encoder=tiny_encoder(4), decoder_widths=(32, 16)))  # fmt: skip
+    grasp = GraspNet(GraspNetConfig(encoder=tiny_encoder(4), hidden_widths=(64, 64, 32, 32)), hand)
+    return GraspEngine(hand, cvae, grasp)
+
+
+@pytest.fixture(scope="module")
+def mug():
+    return load_object("mug", num_points=512)
+
+
+def test_latents_decode_and_interpolate(engine: GraspEngine, mug) -> None:
+    z = engine.sample_latents(3, seed=7)
+    assert z.shape == (3, 8)
+    np.testing.assert_array_equal(z, engine.sample_latents(3, seed=7))
+    c = engine.decode_contact(mug, z)
+    assert c.shape == (3, 512) and (c >= 0).all() and (c <= 1).all()
+    zs = engine.interpolate(z[0], z[1], np.linspace(0, 1, 5))
+    np.testing.assert_allclose(zs[0], z[0], atol=1e-6)
+    np.testing.assert_allclose(zs[-1], z[1], atol=1e-6)
+    sl = engine.interpolate(z[0], z[1], np.array([0.0, 0.5, 1.0]), method="slerp")
+    np.testing.assert_allclose(sl[[0, 2]], z[:2], atol=1e-5)
+    mu = engine.encode_contact(mug, c)
+    assert mu.shape == (3, 8)
+
+
+def test_synthesize_matches_the_npz_layout(engine: GraspEngine, mug) -> None:
+    res = engine.synthesize(mug, k=2, seed=1, mode="pap", steps=3)
+    v = engine.hand.num_verts
+    assert res.hand_verts.shape == (2, v, 3) and res.hand_verts.dtype == np.float32
+    assert res.hand_faces.shape[1] == 3 and res.hand_faces.max() < v
+    assert res.global_orient.shape == (2, 3) and res.hand_pose.shape == (2, 45) and res.transl.shape == (2, 3)
+    assert res.contact.shape == (2, 512) and res.points.shape == (512, 3)
+    assert np.isfinite(res.hand_verts).all()
+    # the vertices are the hand posed from the returned parameters
+    from c2g_core.structs import HandParams
+
+    again = engine.hand_vertices(HandParams.from_numpy(res.global_orient, res.hand_pose, res.transl))
+    np.testing.assert_allclose(again, res.hand_verts, atol=1e-5)
+    assert set(res.timings_s) == {"contact_s", "graspnet_s", "refine_s"}
