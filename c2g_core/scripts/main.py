@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import tyro
 
-from c2g_core.scripts import convert_mano
+from c2g_core.scripts import convert_mano, generate
 
 
 def _subcommands() -> dict:
     return {
+        "generate": generate.main,
         "convert-mano": convert_mano.main,
     }
 

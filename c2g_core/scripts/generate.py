@@ -1,0 +1,130 @@
+"""``c2g generate``: grasps for one object, written as npz + PLY/GLB + a JSON summary."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import time
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+import trimesh
+import tyro
+
+from c2g_core.geometry.objects import load_object
+from c2g_core.structs import GraspResult
+
+log = logging.getLogger(__name__)
+
+
+@dataclasses.dataclass(frozen=True)
+class GenerateConfig:
+    """Generate grasps for one object with the full pipeline (ContactCVAE → GraspNet → refinement)."""
+
+    object: str = "mug.obj"
+    """Object mesh (.obj .ply .stl .off .glb) or the bare name of a bundled object."""
+    num_grasps: int = 8
+    """Number of grasps K (one per sampled contact map)."""
+    seed: int = 0
+    """Seed of the latent samples; the same seed gives the same grasps."""
+    refine: Literal["pap", "global", "none"] = "pap"
+    """Refinement: penetration-aware partial (the paper), global, or none (GraspNet's raw output)."""
+    steps: int = 200
+    """Refinement steps (Adam, lr 2e-4)."""
+    units: Literal["m", "cm", "mm"] = "m"
+    """Units of the object file; outputs are in metres in the file's own frame after this scale."""
+    out: Path = Path("out/generate")
+    """Output folder (created)."""
+    checkpoint: Path | None = None
+    """Folder with contact_cvae.safetensors and graspnet.safetensors (default: the shipped weights)."""
+    hand: str = "default"
+    """'default' for the embedded CC0 hand, or a MANO_RIGHT.pkl / converted .npz."""
+    num_points: int = 2048
+    """Object points sampled for the networks."""
+    metrics: bool = True
+    """Measure penetration volume/depth and contact per grasp for summary.json."""
+
+
+def _to_file_frame(result: GraspResult, offset: np.ndarray) -> dict[str, np.ndarray]:
+    """Shift object-frame arrays into the object file's frame (``T_file_obj`` is a translation)."""
+    return {
+        "hand_verts": (result.hand_verts + offset).astype(np.float32),
+        "hand_faces": result.hand_faces.astype(np.int64),
+        "global_orient": result.global_orient.astype(np.float32),
+        "hand_pose": result.hand_pose.astype(np.float32),
+        "transl": (result.transl + offset).astype(np.float32),
+        "contact": result.contact.astype(np.float32),
+        "points": (result.points + offset).astype(np.float32),
+    }
+
+
+def write_outputs(out: Path, arrays: dict[str, np.ndarray], object_mesh: trimesh.Trimesh) -> list[Path]:
+    """Write grasps.npz, one PLY per hand and scene.glb (object + all hands)."""
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = out / "grasps.tmp.npz"
+    np.savez_compressed(tmp, **arrays)
+    tmp.replace(out / "grasps.npz")
+    written = [out / "grasps.npz"]
+    scene = trimesh.Scene()
+    scene.add_geometry(object_mesh, geom_name="object")
+    colours = (np.array([[230, 160, 130], [130, 180, 230], [160, 220, 140], [220, 200, 120]]))
+    for k, verts in enumerate(arrays["hand_verts"]):
+        mesh = trimesh.Trimesh(verts, arrays["hand_faces"], process=False)
+        path = out / f"grasp_{k:03d}.ply"
+        mesh.export(path)
+        written.append(path)
+        mesh.visual.face_colors = np.append(colours[k % len(colours)], 255)
+        scene.add_geometry(mesh, geom_name=f"hand_{k:03d}")
+    scene.export(out / "scene.glb")
+    written.append(out / "scene.glb")
+    return written
+
+
+def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
+    """Generate grasps for one object: sample contact maps, predict hands, refine them, and write the results.
+
+    Writes DIR/grasps.npz (hand_verts, hand_faces, global_orient, hand_pose, transl, contact, points; metres, the
+    object file's frame), DIR/grasp_000.ply ..., DIR/scene.glb and DIR/summary.json.
+    """
+    from c2g_core.hand import default_hand, load_mano
+    from c2g_core.pipeline import GraspEngine
+
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    t0 = time.perf_counter()
+    obj = load_object(cfg.object, units=cfg.units, num_points=cfg.num_points, seed=cfg.seed)
+    hand = default_hand() if cfg.hand == "default" else load_mano(cfg.hand, flat_hand_mean=True)
+    engine = GraspEngine.from_pretrained(cfg.checkpoint, hand=hand)
+    t_load = time.perf_counter() - t0
+    result = engine.synthesize(obj, cfg.num_grasps, seed=cfg.seed, mode=cfg.refine, steps=cfg.steps)
+    offset = np.asarray(obj.T_file_obj, dtype=np.float64)[:3, 3]
+    arrays = _to_file_frame(result, offset)
+    file_mesh = trimesh.Trimesh(obj.vertices + offset, obj.faces, process=False)
+    write_outputs(cfg.out, arrays, file_mesh)
+
+    per_grasp: list[dict] = [{} for _ in range(len(result))]
+    if cfg.metrics:
+        from c2g_core.metrics import grasps_in_contact, measure_penetration
+
+        t = time.perf_counter()
+        pen = measure_penetration(obj, result.hand_verts, result.hand_faces)
+        touch = grasps_in_contact(obj, result.hand_verts)
+        result.timings_s["metrics_s"] = time.perf_counter() - t
+        for k in range(len(result)):
+            per_grasp[k] = {"vol_cm3": float(pen.vol_cm3[k]), "depth_cm": float(pen.depth_cm[k]),
+                            "in_contact": bool(touch[k])}  # fmt: skip
+    for k in range(len(result)):
+        if result.refined_blocks is not None:
+            from c2g_core.refine import BLOCK_NAMES
+
+            per_grasp[k]["refined_blocks"] = [n for n, m in zip(BLOCK_NAMES, result.refined_blocks[k]) if m]
+        per_grasp[k]["diverged"] = bool(result.diverged[k]) if result.diverged is not None else False
+    summary = {
+        "object": obj.name, "source_path": obj.source_path, "units": cfg.units, "num_grasps": cfg.num_grasps,
+        "seed": cfg.seed, "refine": cfg.refine, "steps": cfg.steps, "hand": hand.name,
+        "timings_s": {"load_s": t_load, **result.timings_s, "total_s": time.perf_counter() - t0},
+        "grasps": per_grasp,
+    }  # fmt: skip
+    (cfg.out / "summary.json").write_text(json.dumps(summary, indent=2))
+    log.info("wrote %d grasps of %s to %s", len(result), obj.name, cfg.out)

@@ -1,0 +1,65 @@
+"""`c2g generate` end to end on a bundled object, with tiny untrained checkpoints."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+
+import numpy as np
+import torch
+import trimesh
+
+from c2g_core.geometry import load_object
+from c2g_core.hand import default_hand
+from c2g_core.networks import ContactCVAE, ContactCVAEConfig, GraspNet, GraspNetConfig
+from c2g_core.train.checkpoint import save_checkpoint
+from tests.core.test_pipeline import tiny_encoder
+
+
+def write_tiny_checkpoints(directory) -> None:
+    torch.manual_seed(0)
+    ccfg = ContactCVAEConfig(latent_dim=8, condition_encoder=tiny_encoder(3), posterior_encoder=tiny_encoder(4),
+                             decoder_widths=(32, 16))  # fmt: skip
+    gcfg = GraspNetConfig(encoder=tiny_encoder(4), hidden_widths=(64, 64, 32, 32))
+    save_checkpoint(directory / "contact_cvae.safetensors", ContactCVAE(ccfg).eval(),
+                    {"model": dataclasses.asdict(ccfg)})  # fmt: skip
+    save_checkpoint(directory / "graspnet.safetensors", GraspNet(gcfg, default_hand()).eval(),
+                    {"model": dataclasses.asdict(gcfg)})  # fmt: skip
+
+
+def test_generate_writes_aligned_outputs(tmp_path) -> None:
+    ckpt = tmp_path / "ckpt"
+    ckpt.mkdir()
+    write_tiny_checkpoints(ckpt)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "c2g_core.scripts.main", "generate", "--object", "mug", "--num-grasps", "3",
+           "--seed", "4", "--refine", "pap", "--steps", "5", "--num-points", "256", "--checkpoint", str(ckpt),
+           "--out", str(out)]  # fmt: skip
+    subprocess.run(cmd, check=True)
+    z = np.load(out / "grasps.npz", allow_pickle=False)
+    hand = default_hand()
+    assert z["hand_verts"].shape == (3, hand.num_verts, 3) and z["hand_verts"].dtype == np.float32
+    assert z["global_orient"].shape == (3, 3) and z["hand_pose"].shape == (3, 45) and z["transl"].shape == (3, 3)
+    assert z["contact"].shape == (3, 256) and z["points"].shape == (256, 3)
+    # closed, watertight hand faces
+    assert trimesh.Trimesh(z["hand_verts"][0], z["hand_faces"], process=False).is_watertight
+    # everything is in the object file's own frame: the points lie on the unmodified mug file
+    obj = load_object("mug")
+    raw = trimesh.load(obj.source_path, force="mesh")
+    _, dist, _ = trimesh.proximity.closest_point(raw, z["points"][:50])
+    assert dist.max() < 1e-4
+    # the parameters reproduce the vertices in that frame
+    with torch.no_grad():
+        v = hand(torch.as_tensor(z["global_orient"]), torch.as_tensor(z["hand_pose"]),
+                 transl=torch.as_tensor(z["transl"])).vertices.numpy()  # fmt: skip
+    np.testing.assert_allclose(v, z["hand_verts"], atol=1e-5)
+    for k in range(3):
+        assert trimesh.load(out / f"grasp_{k:03d}.ply").vertices.shape == (hand.num_verts, 3)
+    scene = trimesh.load(out / "scene.glb")
+    assert len(scene.geometry) == 4
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["num_grasps"] == 3 and len(summary["grasps"]) == 3
+    assert {"contact_s", "graspnet_s", "refine_s", "total_s"} <= set(summary["timings_s"])
+    assert {"vol_cm3", "depth_cm", "in_contact"} <= set(summary["grasps"][0])
