@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import tyro
 
-from c2g_core.scripts import convert_mano, generate
+from c2g_core.scripts import convert_mano, generate, train
 
 
 def _subcommands() -> dict:
     return {
+        "train": train.main,
         "generate": generate.main,
         "convert-mano": convert_mano.main,
     }

@@ -1,0 +1,167 @@
+"""GraspNet (stage 2): object cloud + contact map → hand pose and mesh (paper §3.2)."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Literal
+
+import torch
+from jaxtyping import Float
+from torch import Tensor, nn
+
+from c2g_core.geometry.nn import nearest_points
+from c2g_core.hand.model import HandModel
+from c2g_core.losses.anatomy import joint_limit_loss
+from c2g_core.losses.consistency import contact_consistency_loss
+from c2g_core.losses.penetration import penetration_loss
+from c2g_core.losses.reconstruction import geodesic_rotation_loss, translation_loss, vertex_loss
+from c2g_core.networks.hand_head import (
+    HandConditionedModule,
+    HandPrediction,
+    full_precision,
+    hand_from_rot6d,
+    init_rot6d_head,
+    params_to_rotmats,
+)
+from c2g_core.networks.pointnet import PointNetEncoder, PointNetEncoderConfig, make_norm
+from c2g_core.structs import GraspSample
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspLossWeights:
+    """Weights of the GraspNet loss (paper λ)."""
+
+    vertex: float = 35.0
+    """λ_v, vertex reconstruction."""
+    transl: float = 0.1
+    """λ_t, translation L1."""
+    pose: float = 0.1
+    """λ_p, geodesic rotation loss over the 16 joints."""
+    penetration: float = 5.0
+    """λ_ptr, object points inside the hand."""
+    consistency: float = 0.05
+    """λ_cst, ||C' - C''||²."""
+    joint_limit: float = 0.0
+    """Anatomical joint-limit penalty (not in the paper; logged, off by default)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspNetConfig:
+    """Architecture and loss of :class:`GraspNet` (defaults: the paper where it says, paper_notes §10 otherwise)."""
+
+    encoder: PointNetEncoderConfig = PointNetEncoderConfig(in_channels=4, input_transform=True, feature_transform=True)
+    """PointNet on (xyz, contact)."""
+    hidden_widths: tuple[int, ...] = (1024, 512, 256, 128)
+    """The four hidden layers of the regression MLP (widths not given by the paper)."""
+    norm: Literal["batch", "none"] = "batch"
+    """Normalisation in the MLP."""
+    vertex_form: Literal["l2", "mse"] = "l2"
+    """Vertex loss: mean per-vertex Euclidean distance ("l2", the paper) or mean squared error."""
+    penetration_form: Literal["paper", "code"] = "paper"
+    """Penetration loss: mean distance over interior points ("paper") or their sum of squares ("code")."""
+    consistency_vertices: Literal["prior", "all"] = "prior"
+    """C'' measured to the hand's contact-prone prior vertices (the paper) or to all vertices (the code)."""
+    consistency_reduction: Literal["sum", "mean"] = "sum"
+    """Reduction of the squared C' - C'' difference over points."""
+    weights: GraspLossWeights = GraspLossWeights()
+    """Loss weights."""
+
+
+def gt_hand(hand: HandModel, batch: GraspSample) -> tuple[Tensor, Tensor]:
+    """GT local rotations and vertices of a batch (vertices re-posed from the parameters if the counts differ)."""
+    rot = params_to_rotmats(batch.global_orient, batch.hand_pose)
+    verts = batch.hand_verts
+    if verts.ndim != 3 or verts.shape[1] != hand.num_verts:
+        verts = hand.forward_rotmats(rot, transl=batch.transl.float()).vertices
+    return rot, verts.float()
+
+
+def hand_reconstruction_terms(
+    hand: HandModel, pred: HandPrediction, batch: GraspSample, vertex_form: Literal["l2", "mse"]
+) -> dict[str, Tensor]:
+    """Per-sample ``vertex``, ``transl`` and ``pose`` losses of a prediction against a GT batch."""
+    gt_rot, gt_verts = gt_hand(hand, batch)
+    return {
+        "vertex": vertex_loss(pred.vertices, gt_verts, vertex_form),
+        "transl": translation_loss(pred.params.transl, batch.transl),
+        "pose": geodesic_rotation_loss(pred.rotmats, gt_rot),
+    }
+
+
+class GraspNet(HandConditionedModule):
+    """Stage 2: regress 16 6-D joint rotations and a translation from (object, contact), posed by ``hand``."""
+
+    def __init__(self, cfg: GraspNetConfig, hand: HandModel) -> None:
+        super().__init__(hand)
+        if cfg.encoder.in_channels != 4:
+            raise ValueError("GraspNet's encoder takes xyz + contact (4 channels)")
+        self.cfg = cfg
+        self.encoder = PointNetEncoder(cfg.encoder)
+        layers: list[nn.Module] = []
+        d = self.encoder.global_dim
+        for w in cfg.hidden_widths:
+            layers += [nn.Linear(d, w), make_norm(cfg.norm, w), nn.ReLU(inplace=True)]
+            d = w
+        self.mlp = nn.Sequential(*layers)
+        self.rot_head = nn.Linear(d, 16 * 6)
+        self.transl_head = nn.Linear(d, 3)
+        init_rot6d_head(self.rot_head)
+        nn.init.normal_(self.transl_head.weight, std=1e-3)
+        nn.init.zeros_(self.transl_head.bias)
+
+    def forward(
+        self, points: Float[Tensor, "batch num_points 3"], contact: Float[Tensor, "batch num_points"]
+    ) -> HandPrediction:
+        """Predict a hand for each (object cloud, contact map).
+
+        Args:
+            points: Object points, object frame, metres.
+            contact: Contact map C' in ``[0, 1]`` (GT, reconstructed or generated).
+
+        Returns:
+            Parameters, rotations and the posed mesh of ``self.hand``.
+        """
+        x = torch.cat([points, contact[..., None].to(points.dtype)], dim=-1)
+        h = self.mlp(self.encoder(x).global_feat)
+        return hand_from_rot6d(self.hand, self.rot_head(h), self.transl_head(h))
+
+    def loss_dict(self, batch: GraspSample) -> dict[str, Tensor]:
+        """Per-sample unweighted terms; ``batch.contact`` is the input map C' (GT or reconstructed)."""
+        pred = self(batch.points, batch.contact)
+        with full_precision(batch.points.device):
+            terms = hand_reconstruction_terms(self.hand, pred, batch, self.cfg.vertex_form)
+            ids = self.hand.prior_ids if self.cfg.consistency_vertices == "prior" else None
+            terms["penetration"] = penetration_loss(
+                batch.points, pred.vertices, self.hand.faces, self.cfg.penetration_form
+            )
+            terms["consistency"] = contact_consistency_loss(
+                batch.contact, batch.points, pred.vertices, ids, reduction=self.cfg.consistency_reduction
+            )
+            terms["joint_limit"] = joint_limit_loss(self.hand, pred.params.hand_pose)
+        return terms
+
+    def loss_weights(self) -> dict[str, float]:
+        """Weights of the terms of :meth:`loss_dict`."""
+        return dataclasses.asdict(self.cfg.weights)
+
+    @torch.no_grad()
+    def metrics_dict(self, batch: GraspSample) -> dict[str, Tensor]:
+        """Validation metrics per sample: vertex error (cm), translation error (cm), rotation error (deg),
+        penetration (paper form, cm) and whether the hand touches the object (a point within 5 mm)."""
+        pred = self(batch.points, batch.contact)
+        with full_precision(batch.points.device):
+            return grasp_metrics(self.hand, pred, batch)
+
+
+def grasp_metrics(hand: HandModel, pred: HandPrediction, batch: GraspSample) -> dict[str, Tensor]:
+    """Per-sample validation metrics of a hand prediction (see :meth:`GraspNet.metrics_dict`)."""
+    terms = hand_reconstruction_terms(hand, pred, batch, "l2")
+    pen = penetration_loss(batch.points, pred.vertices, hand.faces, "paper")
+    d = nearest_points(pred.vertices.float(), batch.points.float()).dists.amin(-1)
+    return {
+        "vertex_err_cm": 100 * terms["vertex"],
+        "transl_err_cm": 100 * torch.linalg.vector_norm(pred.params.transl - batch.transl.float(), dim=-1),
+        "rot_err_deg": torch.rad2deg(terms["pose"]),
+        "penetration_cm": 100 * pen,
+        "touch_rate": (d < 0.005).float(),
+    }

@@ -1,0 +1,110 @@
+"""Run configurations of ``c2g train`` (one per network) and the trainer's settings."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Literal
+
+from c2g_core.networks.contact_cvae import ContactCVAEConfig
+from c2g_core.networks.graspnet import GraspNetConfig
+from c2g_core.networks.param2mesh import Param2MeshConfig
+from c2g_core.train.augment import AugmentConfig
+from c2g_core.train.synthetic import SyntheticDataConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainerConfig:
+    """Optimisation, logging and checkpointing settings."""
+
+    batch_size: int = 32
+    """Global batch size (split evenly over DDP ranks)."""
+    lr: float = 1e-4
+    """Adam learning rate (constant)."""
+    weight_decay: float = 0.0
+    """Adam weight decay (the paper: none; the official code: 5e-4)."""
+    epochs: int = 130
+    """Epochs to train (the paper: 130)."""
+    max_steps: int | None = None
+    """Stop after this many optimiser steps in total (overrides epochs when reached first)."""
+    num_points: int | None = 2048
+    """Randomly subsample every cloud to this many points per step (None: use the dataset's points)."""
+    augment: AugmentConfig = AugmentConfig()
+    """Random rigid augmentation of training batches."""
+    amp: Literal["none", "bf16"] = "none"
+    """Autocast the networks to bfloat16 (hand layer, geometry and losses stay float32)."""
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    """Where to train; auto picks CUDA (the LOCAL_RANK GPU under torchrun) when available."""
+    threads: int | None = None
+    """torch CPU threads (None: torch's default)."""
+    seed: int = 0
+    """Seed of data order, augmentation and sampling; runs and resumes are reproducible."""
+    num_workers: int = 0
+    """DataLoader worker processes."""
+    val_every: int = 1000
+    """Validate every this many steps (and at the end)."""
+    val_max_batches: int | None = 20
+    """Validate on at most this many batches (None: the whole validation set)."""
+    checkpoint_every: int = 1000
+    """Write a checkpoint every this many steps (and at the end)."""
+    checkpoint_minutes: float = 10.0
+    """Also write one when this many minutes passed since the last (bounds the work lost to a crash)."""
+    keep_checkpoints: int = 3
+    """Keep only the newest this many step checkpoints."""
+    grad_clip: float | None = None
+    """Clip the global gradient norm to this value (None: no clipping)."""
+    progress: bool = True
+    """Show a tqdm progress bar (rank 0 only)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RunConfig:
+    """Fields shared by every ``c2g train`` run."""
+
+    out: Path = Path("runs/train")
+    """Run folder: checkpoints/, train_log.csv, val_log.csv, curves.png, config.yaml and the final model."""
+    data: Path | None = None
+    """Root of the C2G-Synth dataset (None: a small built-in synthetic set, for smoke runs)."""
+    resume: bool = False
+    """Continue from the newest checkpoint in ``out/checkpoints`` (without it, an existing run is an error)."""
+    hand: Path | None = None
+    """Hand model file (MANO pkl or converted npz); None: the embedded default hand."""
+    flat_hand_mean: bool = True
+    """Whether the given MANO file is used with a flat mean pose (only for ``hand``)."""
+    trainer: TrainerConfig = TrainerConfig()
+    """Optimisation, logging and checkpointing."""
+    synthetic: SyntheticDataConfig = SyntheticDataConfig()
+    """The synthetic data used when ``data`` is None."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ContactTrainConfig(RunConfig):
+    """Train the ContactCVAE (stage 1)."""
+
+    model: ContactCVAEConfig = ContactCVAEConfig()
+    """The network."""
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspTrainConfig(RunConfig):
+    """Train GraspNet (stage 2) on a per-sample mix of GT and ContactCVAE-reconstructed contact maps."""
+
+    model: GraspNetConfig = GraspNetConfig()
+    """The network."""
+    contact_checkpoint: Path | None = None
+    """A trained ContactCVAE checkpoint for the reconstructed maps (None: GT maps only)."""
+    recon_prob: float = 0.5
+    """Probability that a sample's input map is the ContactCVAE reconstruction instead of the GT map."""
+    recon_use_mean: bool = False
+    """Reconstruct from the posterior mean instead of a posterior sample."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Param2MeshTrainConfig(RunConfig):
+    """Train the Param2Mesh baseline (a CVAE over hand parameters)."""
+
+    model: Param2MeshConfig = Param2MeshConfig()
+    """The network."""
+
+
+AnyTrainConfig = ContactTrainConfig | GraspTrainConfig | Param2MeshTrainConfig

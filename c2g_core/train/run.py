@@ -1,0 +1,79 @@
+"""Build everything a ``c2g train`` run needs from its config and train."""
+
+from __future__ import annotations
+
+import logging
+
+import torch
+from torch import nn
+from torch.utils.data import Dataset
+
+from c2g_core.hand import default_hand, load_mano
+from c2g_core.hand.model import HandModel
+from c2g_core.networks.contact_cvae import ContactCVAE
+from c2g_core.networks.graspnet import GraspNet
+from c2g_core.networks.param2mesh import Param2Mesh
+from c2g_core.train.checkpoint import load_model
+from c2g_core.train.config import AnyTrainConfig, ContactTrainConfig, GraspTrainConfig, Param2MeshTrainConfig
+from c2g_core.train.synthetic import SyntheticGraspDataset
+from c2g_core.train.trainer import Trainer, TrainResult
+
+logger = logging.getLogger(__name__)
+
+
+def make_hand(cfg: AnyTrainConfig) -> HandModel:
+    """The run's hand model: the given MANO file, or the embedded default hand."""
+    if cfg.hand is None:
+        return default_hand()
+    return load_mano(cfg.hand, flat_hand_mean=cfg.flat_hand_mean)
+
+
+def build_network(cfg: AnyTrainConfig, hand: HandModel) -> nn.Module:
+    """An untrained network for the run's config type."""
+    if isinstance(cfg, ContactTrainConfig):
+        return ContactCVAE(cfg.model)
+    if isinstance(cfg, GraspTrainConfig):
+        return GraspNet(cfg.model, hand)
+    if isinstance(cfg, Param2MeshTrainConfig):
+        return Param2Mesh(cfg.model, hand)
+    raise TypeError(f"unknown run config {type(cfg).__name__}")
+
+
+def build_datasets(cfg: AnyTrainConfig, hand: HandModel) -> tuple[Dataset, Dataset | None]:
+    """Training and validation sets: C2G-Synth under ``cfg.data``, or the built-in synthetic set."""
+    if cfg.data is None:
+        s = cfg.synthetic
+        logger.warning("no --data given: training on %d built-in synthetic samples (smoke data)", s.num_train)
+        train = SyntheticGraspDataset(hand, s.num_train, s.num_points, s.objects, s.seed)
+        val = SyntheticGraspDataset(hand, s.num_val, s.num_points, s.objects, s.seed + 1) if s.num_val else None
+        return train, val
+    from c2g_core.data.datasets import C2GSynthDataset
+    from c2g_core.data.formats import DatasetNotFoundError
+
+    n = cfg.trainer.num_points or 2048
+    train_set = C2GSynthDataset("train", root=cfg.data, hand=hand, num_points=n, seed=cfg.trainer.seed)
+    try:
+        val_set: Dataset | None = C2GSynthDataset("val", root=cfg.data, hand=hand, num_points=n, seed=cfg.trainer.seed)
+    except DatasetNotFoundError:
+        logger.warning("no val split under %s: training without validation", cfg.data)
+        val_set = None
+    return train_set, val_set
+
+
+def train(
+    cfg: AnyTrainConfig, train_set: Dataset | None = None, val_set: Dataset | None = None
+) -> TrainResult:
+    """Train the network of ``cfg`` (datasets built from the config unless given)."""
+    hand = make_hand(cfg)
+    torch.manual_seed(cfg.trainer.seed)  # the initial weights are part of the run's reproducibility
+    model = build_network(cfg, hand)
+    if train_set is None:
+        train_set, val_set = build_datasets(cfg, hand)
+    contact_model = None
+    if isinstance(cfg, GraspTrainConfig) and cfg.contact_checkpoint is not None:
+        contact_model = load_model(cfg.contact_checkpoint)
+        if not isinstance(contact_model, ContactCVAE):
+            raise ValueError(f"'{cfg.contact_checkpoint}' is a {type(contact_model).__name__}, not a ContactCVAE")
+    elif isinstance(cfg, GraspTrainConfig) and cfg.recon_prob > 0:
+        logger.warning("no --contact-checkpoint: GraspNet trains on GT contact maps only")
+    return Trainer(cfg, model, train_set, val_set, contact_model=contact_model).train()

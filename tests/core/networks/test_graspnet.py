@@ -1,0 +1,70 @@
+import pytest
+import torch
+
+from c2g_core.geometry.rotations import geodesic_angle
+from c2g_core.networks.graspnet import GraspNet
+from c2g_core.networks.hand_head import params_to_rotmats
+from c2g_core.networks.param2mesh import Param2Mesh
+from c2g_core.structs import GraspSample
+from c2g_core.train.presets import GRASP_MODELS, PARAM2MESH_MODELS
+from tests.core.shared_hand import cached_default_hand
+
+
+def _batch(hand, b, n):
+    torch.manual_seed(1)
+    go, hp, t = torch.randn(b, 3) * 0.5, torch.randn(b, 45) * 0.2, torch.randn(b, 3) * 0.05
+    verts = hand.forward_rotmats(params_to_rotmats(go, hp), transl=t).vertices
+    return GraspSample(torch.randn(b, n, 3) * 0.05, torch.randn(b, n, 3), torch.rand(b, n), go, hp, t, verts)
+
+
+@pytest.mark.parametrize(("batch", "num_points"), [(2, 32), (5, 77)])
+def test_graspnet_shapes_and_consistent_outputs(batch, num_points):
+    hand = cached_default_hand()
+    net = GraspNet(GRASP_MODELS["smoke"], hand)
+    pred = net(torch.randn(batch, num_points, 3) * 0.05, torch.rand(batch, num_points))
+    assert pred.vertices.shape == (batch, hand.num_verts, 3) and pred.rotmats.shape == (batch, 16, 3, 3)
+    assert pred.params.hand_pose.shape == (batch, 45) and pred.params.global_orient.shape == (batch, 3)
+    # The axis-angle parameters re-pose to the same mesh.
+    p = pred.params
+    again = hand(p.global_orient, hand.hand_pose_from_full(p.hand_pose), transl=p.transl).vertices
+    assert torch.allclose(again, pred.vertices, atol=1e-5)
+    # Starts near the identity pose.
+    assert float(geodesic_angle(pred.rotmats.detach(), torch.eye(3).expand_as(pred.rotmats)).max()) < 0.1
+
+
+def test_hand_is_data_not_state():
+    hand = cached_default_hand()
+    net = GraspNet(GRASP_MODELS["smoke"], hand)
+    keys = list(net.state_dict())
+    assert not any(k.startswith("hand") or "v_template" in k for k in keys)
+    assert "hand" not in dict(net.named_modules())
+    net.to("cpu")
+    assert net.hand is hand
+
+
+def test_graspnet_loss_dict_backward():
+    hand = cached_default_hand()
+    net = GraspNet(GRASP_MODELS["smoke"], hand)
+    batch = _batch(hand, 3, 64)
+    terms = net.loss_dict(batch)
+    assert set(terms) == set(net.loss_weights())
+    assert all(v.shape == (3,) and bool(torch.isfinite(v).all()) for v in terms.values())
+    sum(v.mean() for v in terms.values()).backward()
+    assert all(p.grad is not None for p in net.parameters())
+    assert set(net.eval().metrics_dict(batch)) >= {"vertex_err_cm", "touch_rate", "penetration_cm"}
+
+
+@pytest.mark.parametrize(("batch", "num_points"), [(2, 40), (4, 90)])
+def test_param2mesh_shapes_and_backward(batch, num_points):
+    hand = cached_default_hand()
+    net = Param2Mesh(PARAM2MESH_MODELS["smoke"], hand)
+    b = _batch(hand, batch, num_points)
+    out = net(b.points, params_to_rotmats(b.global_orient, b.hand_pose), b.transl)
+    assert out.hand.vertices.shape == (batch, hand.num_verts, 3) and out.mu.shape == (batch, 8)
+    smp = net.eval().sample(b.points, 3, torch.Generator().manual_seed(0))
+    assert smp.vertices.shape == (batch * 3, hand.num_verts, 3)
+    net.train()
+    terms = net.loss_dict(b)
+    assert set(terms) == {"vertex", "transl", "pose", "kl"} == set(net.loss_weights())
+    sum(v.mean() for v in terms.values()).backward()
+    assert all(p.grad is not None for p in net.parameters())

@@ -1,0 +1,123 @@
+import dataclasses
+import subprocess
+import sys
+
+import pytest
+import torch
+
+from c2g_core.networks.contact_cvae import ContactCVAE
+from c2g_core.train import checkpoint as ckpt
+from c2g_core.train.presets import CONTACT_PRESETS, GRASP_PRESETS, PARAM2MESH_PRESETS
+from c2g_core.train.run import train
+from c2g_core.train.synthetic import SyntheticGraspDataset
+from c2g_core.train.trainer import Trainer
+from tests.core.shared_hand import cached_default_hand
+
+
+@pytest.fixture(scope="module")
+def data():
+    hand = cached_default_hand()
+    return SyntheticGraspDataset(hand, 8, 192, ("mug", "duck"), 0), SyntheticGraspDataset(hand, 4, 192, ("mug",), 1)
+
+
+def _cfg(presets, out, **trainer):
+    cfg = presets["smoke"][1]
+    return dataclasses.replace(cfg, out=out, trainer=dataclasses.replace(cfg.trainer, **trainer))
+
+
+def _params(path):
+    return ckpt.load_checkpoint(path).model_state
+
+
+ALL_PRESETS = [CONTACT_PRESETS, GRASP_PRESETS, PARAM2MESH_PRESETS]
+
+
+@pytest.mark.parametrize("presets", ALL_PRESETS, ids=["contact", "grasp", "p2m"])
+def test_smoke_run_writes_everything(tmp_path, data, presets):
+    res = train(_cfg(presets, tmp_path / "run"), *data)
+    out = tmp_path / "run"
+    assert res.step == 2 and res.skipped_steps == 0
+    assert res.checkpoint == out / "checkpoints" / "step_00000002.safetensors"
+    for name in ("config.yaml", "train_log.csv", "val_log.csv", "curves.png", "model.safetensors", "model.yaml"):
+        assert (out / name).is_file(), name
+    rows = (out / "train_log.csv").read_text().splitlines()
+    assert len(rows) == 3 and "samples_per_s" in rows[0] and "total" in rows[0]
+    model = ckpt.load_model(res.model_path, hand=cached_default_hand())
+    assert type(model).__name__ == ckpt.load_checkpoint(res.model_path).metadata["model_class"]
+
+
+def test_kill_and_resume_equals_a_straight_run(tmp_path, data):
+    fast = {"batch_size": 2, "val_every": 100, "checkpoint_every": 100}
+    straight = train(_cfg(CONTACT_PRESETS, tmp_path / "a", max_steps=4, **fast), *data)
+    train(_cfg(CONTACT_PRESETS, tmp_path / "b", max_steps=2, **fast), *data)
+    resumed = train(dataclasses.replace(_cfg(CONTACT_PRESETS, tmp_path / "b", max_steps=4, **fast), resume=True), *data)
+    assert straight.step == resumed.step == 4
+    a, b = _params(straight.checkpoint), _params(resumed.checkpoint)
+    assert a.keys() == b.keys()
+    for k in a:
+        assert torch.equal(a[k], b[k]), k
+    oa, ob = ckpt.load_checkpoint(straight.checkpoint), ckpt.load_checkpoint(resumed.checkpoint)
+    assert oa.optimizer_state["state"].keys() == ob.optimizer_state["state"].keys()
+    steps = [r.split(",")[0] for r in (tmp_path / "b" / "train_log.csv").read_text().splitlines()[1:]]
+    assert steps == ["1", "2", "3", "4"]
+
+
+def test_existing_run_needs_resume(tmp_path, data):
+    (tmp_path / "r" / "checkpoints").mkdir(parents=True)
+    (tmp_path / "r" / "checkpoints" / "step_00000001.safetensors").write_bytes(b"")
+    with pytest.raises(FileExistsError):
+        train(_cfg(CONTACT_PRESETS, tmp_path / "r", max_steps=1), *data)
+
+
+def test_non_finite_steps_are_skipped_and_logged(tmp_path, data):
+    cfg = _cfg(CONTACT_PRESETS, tmp_path / "nan", max_steps=2)
+    model = ContactCVAE(cfg.model)
+    real = model.loss_dict
+    calls = {"n": 0}
+
+    def poisoned(batch):
+        terms = real(batch)
+        calls["n"] += 1
+        if calls["n"] == 1:
+            terms["dice"] = terms["dice"] * float("nan")
+        return terms
+
+    model.loss_dict = poisoned
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    trainer = Trainer(cfg, model, *data)
+    trainer.out.mkdir(parents=True)
+    logs, reason = trainer.train_step(next(iter(trainer._loader(data[0], [[0, 1, 2, 3]]))))
+    assert reason is not None and "dice" in reason
+    for k, v in model.state_dict().items():
+        assert torch.equal(before[k], v), k
+    res = trainer.train()
+    assert res.skipped_steps == 0 and res.step == 2
+    assert all(bool(torch.isfinite(v).all()) for v in model.state_dict().values() if v.is_floating_point())
+
+
+def test_grasp_training_mixes_reconstructed_maps(tmp_path, data):
+    contact = train(_cfg(CONTACT_PRESETS, tmp_path / "c", max_steps=1, val_every=100), *data)
+    cfg = dataclasses.replace(_cfg(GRASP_PRESETS, tmp_path / "g"), contact_checkpoint=contact.model_path,
+                              recon_prob=1.0)  # fmt: skip
+    from c2g_core.networks.graspnet import GraspNet
+
+    model = GraspNet(cfg.model, cached_default_hand())
+    trainer = Trainer(cfg, model, *data, contact_model=ckpt.load_model(contact.model_path))
+    seen = []
+    real = model.loss_dict
+    model.loss_dict = lambda batch: (seen.append(batch.contact.clone()), real(batch))[1]
+    trainer.train_step(next(iter(trainer._loader(data[0], [[0, 1, 2, 3]]))))
+    gt = torch.stack([torch.as_tensor(data[0][i].contact) for i in range(4)])
+    assert seen and seen[0].shape[0] == 4 and not torch.allclose(seen[0], gt[:, : seen[0].shape[1]])
+
+
+def test_cli_help_and_smoke(tmp_path):
+    run = lambda *a: subprocess.run([sys.executable, "-m", "c2g_core.scripts.train", *a],  # noqa: E731
+                                    capture_output=True, text=True, timeout=120)  # fmt: skip
+    r = run("--help")
+    assert r.returncode == 0 and "contact" in r.stdout and "param2mesh" in r.stdout
+    r = run("grasp", "cpu", "--help")
+    assert r.returncode == 0 and "--contact-checkpoint" in r.stdout and "--trainer.batch-size" in r.stdout
+    r = run("contact", "smoke", "--out", str(tmp_path / "cli"), "--trainer.max-steps", "1", "--trainer.val-every", "9")
+    assert r.returncode == 0, r.stderr
+    assert ckpt.load_checkpoint(tmp_path / "cli" / "model.safetensors").step == 1
