@@ -15,6 +15,7 @@ from c2g_core.metrics.force_closure import ferrari_canny_epsilon as ferrari_cann
 from c2g_core.metrics.force_closure import grasp_contacts as grasp_contacts
 from c2g_core.metrics.force_closure import grasp_epsilons as grasp_epsilons
 from c2g_core.metrics.force_closure import object_centre_radius as object_centre_radius
+from c2g_core.metrics.force_closure import wrench_hull_epsilon as wrench_hull_epsilon
 from c2g_core.metrics.penetration import ObjectVoxels as ObjectVoxels
 from c2g_core.metrics.penetration import PenetrationConfig as PenetrationConfig
 from c2g_core.metrics.penetration import PenetrationResult as PenetrationResult

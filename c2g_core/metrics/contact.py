@@ -1,18 +1,17 @@
 """Contact rate: the share of grasps touching the object (paper_notes §5.3, GraspTTA).
 
 A grasp is in contact iff any hand vertex is inside the object or within ``threshold_m`` (5 mm) of
-its surface, i.e. iff the smallest signed distance (negative inside; point-cloud-utils, exact
-distance and winding-number sign) of its vertices is at most ``threshold_m``.
+its surface, i.e. iff the smallest signed distance (negative inside; exact distance,
+winding-number sign) of its vertices is at most ``threshold_m``.
 """
 
 from __future__ import annotations
 
 import numpy as np
-import point_cloud_utils as pcu
 import torch
 from jaxtyping import Bool, Float
 
-from c2g_core.metrics._mesh import MeshLike, as_float64, mesh_arrays
+from c2g_core.metrics._mesh import MeshLike, as_float64, mesh_arrays, signed_distance
 
 CONTACT_THRESHOLD_M = 0.005
 """GraspTTA's contact tolerance, metres."""
@@ -35,7 +34,7 @@ def min_signed_distance(
     hv = as_float64(hand_verts)
     if hv.shape[0] == 0:
         return np.zeros(0)
-    sdf, _, _ = pcu.signed_distance_to_mesh(np.ascontiguousarray(hv.reshape(-1, 3)), vertices, faces)
+    sdf, _, _ = signed_distance(hv.reshape(-1, 3), vertices, faces)
     return np.asarray(sdf, dtype=np.float64).reshape(hv.shape[:-1]).min(axis=-1)
 
 

@@ -29,12 +29,11 @@ import logging
 from typing import NamedTuple
 
 import numpy as np
-import point_cloud_utils as pcu
 import torch
 from jaxtyping import Float, Int
 from scipy.spatial import ConvexHull, QhullError
 
-from c2g_core.metrics._mesh import MeshLike, as_float64, as_int64, mesh_arrays
+from c2g_core.metrics._mesh import MeshLike, as_float64, as_int64, mesh_arrays, signed_distance
 
 logger = logging.getLogger(__name__)
 
@@ -132,6 +131,31 @@ def contact_wrenches(
     return np.concatenate(wrenches, axis=0)
 
 
+def wrench_hull_epsilon(wrenches: Float[np.ndarray, "num_wrenches 6"]) -> float:
+    """Return the distance from the origin to the nearest facet of the wrenches' convex hull.
+
+    Args:
+        wrenches: Primitive wrenches (any dimension ``d``; 6 for grasps).
+
+    Returns:
+        The distance if the origin is strictly inside the hull, else 0 (also when the wrenches
+        span fewer than ``d`` dimensions, so the hull has no interior).
+    """
+    w = as_float64(wrenches)
+    if w.ndim != 2 or w.shape[0] < w.shape[1] + 1:
+        return 0.0
+    sv = np.linalg.svd(w, compute_uv=False)
+    if sv[-1] <= _RANK_TOL * max(float(sv[0]), 1e-300):
+        return 0.0  # the wrenches span less than d dimensions: the origin cannot be interior
+    try:
+        hull = ConvexHull(w, qhull_options="QJ")
+    except QhullError as err:
+        logger.debug("Qhull failed on %d wrenches: %s", len(w), err)
+        return 0.0
+    # Facets satisfy normal · x + offset <= 0 inside, with unit normals: origin distance = -offset.
+    return max(float((-hull.equations[:, -1]).min()), 0.0)
+
+
 def ferrari_canny_epsilon(
     points: Float[np.ndarray, "num_contacts 3"],
     normals: Float[np.ndarray, "num_contacts 3"],
@@ -160,20 +184,7 @@ def ferrari_canny_epsilon(
     if len(points) == 0:
         return 0.0
     w = contact_wrenches(points, normals, friction, num_edges, centre, torque_length_m, torsion_m)
-    if w.shape[0] < 7:
-        return 0.0
-    sv = np.linalg.svd(w, compute_uv=False)
-    if sv[-1] <= _RANK_TOL * max(sv[0], 1e-300):
-        return 0.0  # the wrenches span less than 6-D: the origin cannot be interior
-    try:
-        hull = ConvexHull(w, qhull_options="QJ")
-    except QhullError as err:
-        logger.debug("Qhull failed on %d wrenches: %s", len(w), err)
-        return 0.0
-    # Facets: normal · x + offset <= 0 inside, with unit normals; origin distance = -offset.
-    dist = -hull.equations[:, -1]
-    eps = float(dist.min())
-    return max(eps, 0.0)
+    return wrench_hull_epsilon(w)
 
 
 def object_centre_radius(obj: MeshLike) -> tuple[Float[np.ndarray, "3"], float]:
@@ -212,18 +223,15 @@ def grasp_contacts(
     if lab.shape[0] != hv.shape[0]:
         raise ValueError(f"labels has {lab.shape[0]} entries for {hv.shape[0]} hand vertices")
     centre, radius = object_centre_radius((vertices, faces))
-    sdf, fid, bary = pcu.signed_distance_to_mesh(hv, vertices, faces)
-    sdf = np.asarray(sdf, dtype=np.float64)
+    sdf, fid, closest = signed_distance(hv, vertices, faces)
     close = sdf <= threshold_m
     ids: list[int] = []
     for label in np.unique(lab[close]):
         cand = np.nonzero(close & (lab == label))[0]
         ids.append(int(cand[np.argmin(np.abs(sdf[cand]))]))
     idx = np.asarray(ids, dtype=np.int64)
-    f = faces[np.asarray(fid, dtype=np.int64)[idx]]  # (C, 3)
-    b = np.asarray(bary, dtype=np.float64)[idx]  # (C, 3)
-    tri = vertices[f]  # (C, 3, 3)
-    pts = (b[:, :, None] * tri).sum(axis=1)
+    tri = vertices[faces[fid[idx]]]  # (C, 3, 3)
+    pts = closest[idx]
     outward = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     outward /= np.maximum(np.linalg.norm(outward, axis=1, keepdims=True), 1e-300)
     return GraspContacts(

@@ -28,7 +28,7 @@ import torch
 import trimesh
 from jaxtyping import Float, Int
 
-from c2g_core.metrics._mesh import MeshLike, as_float64, as_int64, mesh_arrays, mesh_key
+from c2g_core.metrics._mesh import MeshLike, as_float64, as_int64, mesh_arrays, mesh_key, signed_distance
 
 logger = logging.getLogger(__name__)
 
@@ -176,7 +176,7 @@ def penetration_depth(
     """
     vertices, faces = (obj.vertices, obj.faces) if isinstance(obj, ObjectVoxels) else mesh_arrays(obj)
     hv = as_float64(hand_verts)
-    sdf, _, _ = pcu.signed_distance_to_mesh(np.ascontiguousarray(hv.reshape(-1, 3)), vertices, faces)
+    sdf, _, _ = signed_distance(hv.reshape(-1, 3), vertices, faces)
     depth = np.maximum(-np.asarray(sdf, dtype=np.float64), 0.0).reshape(hv.shape[:-1])
     return depth.max(axis=-1) * 100.0
 

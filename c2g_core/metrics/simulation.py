@@ -31,7 +31,9 @@ pybullet is imported inside functions only, so importing ``c2g_core`` never impo
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import dataclasses
+import functools
 import logging
 import multiprocessing
 import os
@@ -43,12 +45,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import point_cloud_utils as pcu
 import torch
 import trimesh
 from jaxtyping import Float, Int
+from tqdm.auto import tqdm
 
-from c2g_core.metrics._mesh import MeshLike, as_float64, as_int64, mesh_arrays, mesh_key
+from c2g_core.metrics._mesh import MeshLike, as_float64, as_int64, mesh_arrays, mesh_key, signed_distance
 
 if TYPE_CHECKING:
     from types import ModuleType
@@ -65,7 +67,6 @@ AXIS_DIRECTIONS: tuple[tuple[float, float, float], ...] = (
 """The six gravity directions of the strict test, object frame."""
 
 _fd_lock = threading.RLock()
-_tmp_dir: tempfile.TemporaryDirectory[str] | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,7 +132,7 @@ class SimConfig:
     vhacd: VhacdConfig = VhacdConfig()
     """V-HACD decomposition parameters."""
     cache_dir: str | None = DEFAULT_CACHE_DIR
-    """Folder of the on-disk V-HACD cache; None decomposes into a temporary folder every call."""
+    """Folder of the on-disk V-HACD cache; None keeps decompositions in a per-process temporary folder."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -149,39 +150,52 @@ class PreparedObject:
 
 
 # ----------------------------------------------------------------------------- pybullet plumbing
+def _flush_c_stdio() -> None:
+    """Flush the C library's stdio buffers (no-op where libc cannot be loaded)."""
+    with contextlib.suppress(Exception):
+        ctypes.CDLL(None).fflush(None)
+
+
 @contextlib.contextmanager
-def _silence_stdout() -> Iterator[None]:
-    """Redirect the process's stdout file descriptor to /dev/null (C code writes to it directly)."""
+def _silence_fds(fds: tuple[int, ...] = (1,)) -> Iterator[None]:
+    """Redirect file descriptors (default: stdout) to /dev/null; C code writes to them directly."""
     with _fd_lock:
         sys.stdout.flush()
-        saved = os.dup(1)
+        sys.stderr.flush()
+        saved = [os.dup(fd) for fd in fds]
         devnull = os.open(os.devnull, os.O_WRONLY)
         try:
-            os.dup2(devnull, 1)
+            for fd in fds:
+                os.dup2(devnull, fd)
             yield
         finally:
             sys.stdout.flush()
-            os.dup2(saved, 1)
-            os.close(saved)
+            sys.stderr.flush()
+            _flush_c_stdio()  # C code buffers its output; flush it while it still goes to /dev/null
+            for fd, copy in zip(fds, saved):
+                os.dup2(copy, fd)
+                os.close(copy)
             os.close(devnull)
 
 
 def _pybullet() -> ModuleType:
-    """Import pybullet (its import banner is printed from C, so silence it)."""
+    """Import pybullet (it prints a build banner to stderr from C, so silence it)."""
     if "pybullet" in sys.modules:
         return sys.modules["pybullet"]
-    with _silence_stdout():
-        import pybullet
+    with _silence_fds((1, 2)):
+        import pybullet  # noqa: PLC0415 (lazy by design: importing c2g_core never imports pybullet)
 
     return pybullet
 
 
+@functools.cache
+def _session_tmp_dir_handle() -> tempfile.TemporaryDirectory[str]:
+    return tempfile.TemporaryDirectory(prefix="c2g_vhacd_")
+
+
 def _session_tmp_dir() -> Path:
     """A temporary folder for uncached decompositions, removed when the interpreter exits."""
-    global _tmp_dir
-    if _tmp_dir is None:
-        _tmp_dir = tempfile.TemporaryDirectory(prefix="c2g_vhacd_")
-    return Path(_tmp_dir.name)
+    return Path(_session_tmp_dir_handle().name)
 
 
 def _vhacd_file(vertices: np.ndarray, faces: np.ndarray, centre: np.ndarray, cfg: SimConfig) -> str:
@@ -204,7 +218,7 @@ def _vhacd_file(vertices: np.ndarray, faces: np.ndarray, centre: np.ndarray, cfg
     log = f"{src[:-7]}.log"
     try:
         trimesh.Trimesh(vertices - centre, faces, process=False).export(src)
-        with _silence_stdout():
+        with _silence_fds():
             p.vhacd(
                 src, out, log,
                 concavity=vc.concavity, alpha=vc.alpha, beta=vc.beta, resolution=vc.resolution,
@@ -239,9 +253,7 @@ def prepare_object(obj: MeshLike | PreparedObject, cfg: SimConfig = SimConfig())
     vertices, faces = mesh_arrays(obj)
     centre = vertices.mean(axis=0)
     path = _vhacd_file(vertices, faces, centre, cfg)
-    return PreparedObject(
-        vhacd_path=path, centre=tuple(float(c) for c in centre), vertices=vertices, faces=faces
-    )
+    return PreparedObject(vhacd_path=path, centre=tuple(float(c) for c in centre), vertices=vertices, faces=faces)
 
 
 def crop_hand_faces(
@@ -266,10 +278,8 @@ def crop_hand_faces(
     hv = as_float64(hand_verts)
     hv3 = hv.reshape(-1, hv.shape[-2], 3)
     hf = as_int64(hand_faces)
-    sdf, _, _ = pcu.signed_distance_to_mesh(
-        np.ascontiguousarray(hv3.reshape(-1, 3)), as_float64(obj_vertices), as_int64(obj_faces)
-    )
-    near = (np.asarray(sdf).reshape(hv3.shape[0], -1) <= max_dist_m)  # (K, V): inside or close
+    sdf, _, _ = signed_distance(hv3.reshape(-1, 3), as_float64(obj_vertices), as_int64(obj_faces))
+    near = sdf.reshape(hv3.shape[0], -1) <= max_dist_m  # (K, V): inside or close
     return [hf[near[k][hf].any(axis=1)] for k in range(hv3.shape[0])]
 
 
@@ -401,8 +411,6 @@ def simulation_displacements(
     Returns:
         Displacements in cm, ``cfg.failure_cm`` for failed grasps (logged).
     """
-    from tqdm.auto import tqdm
-
     hv = as_float64(hand_verts)
     if hv.ndim != 3 or hv.shape[-1] != 3:
         raise ValueError(f"hand_verts must be (num_grasps, num_verts, 3), got {hv.shape}")
