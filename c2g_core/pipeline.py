@@ -202,7 +202,12 @@ class GraspEngine:
                                contact_t, c.sdf, cfg, record=record, on_step=on_step)  # fmt: skip
             out = res.params
             absolute = HandParams(out.global_orient, self.hand.full_hand_pose(out.hand_pose), out.transl)
-            return dataclasses.replace(res, params=absolute)
+            traj = res.trajectory
+            if traj is not None:  # the recorded poses are absolute too
+                t, b = traj.hand_pose.shape[:2]
+                hp_abs = self.hand.full_hand_pose(torch.as_tensor(traj.hand_pose).reshape(t * b, -1))
+                traj = dataclasses.replace(traj, hand_pose=hp_abs.reshape(t, b, 45).numpy())
+            return dataclasses.replace(res, params=absolute, trajectory=traj)
 
     # ------------------------------------------------------------------ everything
     def synthesize(

@@ -1,58 +1,88 @@
-"""Viewer server: the object and the hand (the pipeline panels are added on top of this)."""
+"""The viewer server: one ``ViserServer``, one shared ``GraspEngine``, and a ``ClientSession`` per connected client."""
 
 from __future__ import annotations
 
 import logging
+import threading
 import time
+from pathlib import Path
 
-import numpy as np
-import torch
 import viser
 
-from c2g_core.geometry import load_object
-from c2g_core.hand import default_hand, load_mano
-from c2g_core.hand.topology import FINGER_PARTS, PART_JOINTS, THUMB
+from c2g_core.geometry import ObjectMesh, list_bundled_objects
+from c2g_core.pipeline import GraspEngine
+from c2g_viz.panels import PanelDefaults
+from c2g_viz.session import ClientSession, SessionConfig
 
 log = logging.getLogger(__name__)
 
 
-def _grip_pose(amount: float) -> torch.Tensor:
-    pose = torch.zeros(1, 45)
-    for part in FINGER_PARTS:
-        for j in PART_JOINTS[part]:
-            axis = torch.tensor([0.0, -1.0, 0.0]) if part == THUMB else torch.tensor([0.0, 0.0, 1.0])
-            pose[0, 3 * (j - 1) : 3 * j] = axis * amount * (0.6 if part == THUMB else 1.2)
-    return pose
+def bundled_labels() -> dict[str, str]:
+    """Dropdown label (file stem) -> bundled object name."""
+    return {Path(n).stem: n for n in list_bundled_objects()}
 
 
-def run(cfg) -> None:
-    """Serve the viewer until Ctrl-C."""
-    obj = load_object(cfg.object)
-    hand = default_hand() if cfg.hand == "default" else load_mano(cfg.hand, flat_hand_mean=True)
-    server = viser.ViserServer(host=cfg.host, port=cfg.port, label="c2g-viz")
-    server.gui.configure_theme(show_share_button=False)
-    server.scene.set_up_direction("+z")
-    server.scene.add_mesh_simple("/object", obj.vertices, obj.faces, color=(200, 200, 210))
-    faces = hand.faces.numpy()
-    offset = torch.tensor([[0.0, 0.0, 0.0]])
+class ViewerApp:
+    """The client registry: builds a session when a browser connects and drops it when it leaves.
 
-    def hand_verts(amount: float) -> np.ndarray:
-        with torch.no_grad():
-            out = hand(torch.zeros(1, 3), _grip_pose(amount))
-        v = out.vertices[0] - out.joints[0, 0] + torch.tensor([obj.extents.max() * 0.5 + 0.12, 0.0, 0.0]) + offset
-        return v.numpy()
+    Args:
+        server: The viser server (its port may be 0 in tests).
+        engine: Shared by all sessions (it serialises its own calls).
+        obj: The object every new client starts with.
+        object_label: Its label in the "Bundled object" dropdown.
+        cfg: Session settings.
+        defaults: Initial control values (seeds, steps, frames).
+        shadows: Let the default lights cast shadows (slow in software-GL browsers).
+    """
 
-    hand_handle = server.scene.add_mesh_simple("/hand", hand_verts(0.0), faces, color=(230, 180, 150))
-    with server.gui.add_folder("Hand"):
-        gui_grip = server.gui.add_slider("Grip", min=0.0, max=1.0, step=0.01, initial_value=0.0)
+    def __init__(
+        self, server: viser.ViserServer, engine: GraspEngine, obj: ObjectMesh, object_label: str,
+        cfg: SessionConfig | None = None, *, seed_a: int = 0, seed_b: int = 1, shadows: bool = True,
+        object_source: str | None = None,
+    ) -> None:  # fmt: skip
+        cfg = cfg if cfg is not None else SessionConfig()
+        self.server, self.engine, self.obj, self.cfg = server, engine, obj, cfg
+        self.sources = bundled_labels()
+        if object_source is not None:
+            self.sources[object_label] = object_source
+        self.defaults = PanelDefaults(
+            bundled_objects=tuple(self.sources),
+            object_name=object_label,
+            seed_a=seed_a,
+            seed_b=seed_b,
+            refine_steps=cfg.refine_steps,
+            gif_frames=cfg.gif_frames,
+        )
+        self.sessions: dict[int, ClientSession] = {}
+        self._cv = threading.Condition()
+        server.gui.configure_theme(show_share_button=False, control_width="large", brand_color=(200, 60, 40))
+        server.scene.set_up_direction("+z")
+        server.scene.configure_default_lights(cast_shadow=shadows)
+        server.on_client_connect(self._on_connect)
+        server.on_client_disconnect(self._on_disconnect)
 
-    @gui_grip.on_update
-    def _(_: viser.GuiEvent) -> None:
-        hand_handle.vertices = hand_verts(gui_grip.value)
+    def _on_connect(self, client: viser.ClientHandle) -> None:
+        try:
+            session = ClientSession(self.engine, client, self.obj, self.defaults, self.cfg, sources=self.sources)
+        except Exception:
+            log.exception("could not set up the page for client %d", client.client_id)
+            client.add_notification("c2g-viz error", "could not build the page; see the server log", color="red")
+            return
+        with self._cv:
+            self.sessions[client.client_id] = session
+            self._cv.notify_all()
 
-    log.info("c2g-viz serving %s on http://%s:%d (Ctrl-C to stop)", obj.name, cfg.host, server.get_port())
-    try:
-        while True:
-            time.sleep(1.0)
-    except KeyboardInterrupt:
-        server.stop()
+    def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        with self._cv:
+            session = self.sessions.pop(client.client_id, None)
+        if session is not None:
+            session.close()
+
+    def wait_for_session(self, timeout: float = 60.0) -> ClientSession:
+        """Block until a client's session exists and return the newest one (tests)."""
+        end = time.monotonic() + timeout
+        with self._cv:
+            while not self.sessions:
+                if not self._cv.wait(max(0.0, end - time.monotonic())):
+                    raise TimeoutError("no client connected")
+            return list(self.sessions.values())[-1]

@@ -1,43 +1,146 @@
-"""The ``c2g-viz`` command."""
+"""The ``c2g-viz`` command: serve the explorer, or (``--export-gif``) render the latent interpolation and exit."""
 
 from __future__ import annotations
 
 import dataclasses
 import logging
+import sys
+import time
 from pathlib import Path
+from typing import Literal
 
 import tyro
 
-log = logging.getLogger(__name__)
+log = logging.getLogger("c2g_viz")
+
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
 
 @dataclasses.dataclass(frozen=True)
 class VizConfig:
-    """Open the c2g explorer in a browser: an object, the hand, and (as the pipeline lands) the grasp pipeline."""
+    """Open the c2g explorer: contact-map latent space, GraspNet hands and the partial refinement, in a browser."""
 
-    object: str = "mug.obj"
+    object: str = "mug"
     """Object mesh (.obj .ply .stl .off .glb) or the bare name of a bundled object (mug, duck, bunny, ...)."""
+    checkpoint: Path | None = None
+    """Folder with contact_cvae.safetensors and graspnet.safetensors; None uses the shipped assets/checkpoints."""
     hand: str = "default"
     """'default' for the embedded CC0 hand, or a path to MANO_RIGHT.pkl / an .npz from `c2g convert-mano`."""
     host: str = "127.0.0.1"
-    """Address to listen on. Anything but 127.0.0.1/localhost exposes the viewer to your network."""
+    """Address to listen on. Anything but the loopback address exposes the viewer to your network (warned)."""
     port: int = 8080
-    """Port to listen on (viser tries the next ones if it is taken; the URL printed is the real one)."""
+    """Port to listen on (viser tries the next ones if it is taken; the printed URL is the real one)."""
+    num_points: int = 2048
+    """Surface points sampled on each object (the N the networks see)."""
+    seed_a: int = 0
+    """Seed of the first latent code z_A."""
+    seed_b: int = 1
+    """Seed of the second latent code z_B."""
+    interpolation: Literal["linear", "slerp"] = "linear"
+    """Latent interpolation of --export-gif."""
+    refine_steps: int = 200
+    """Initial number of refinement iterations in the "Refinement" folder."""
+    export_gif: Path | None = None
+    """Write the A → B interpolation to this GIF and exit (offscreen: no server, no browser)."""
+    frames: int = 24
+    """Frames of the exported GIF (--export-gif and the "Export GIF" button)."""
+    size: int = 512
+    """Side of the exported GIF, pixels."""
+    renderer: Literal["auto", "egl", "osmesa", "matplotlib"] = "auto"
+    """Offscreen renderer of GIFs: auto tries pyrender with EGL, then OSMesa, then matplotlib."""
+    max_upload_mb: float = 20.0
+    """Largest mesh accepted by "Load object"."""
+    shadows: bool = True
+    """Shadows in the browser view (turn off for slow software-GL browsers)."""
+
+
+def _load_engine(cfg: VizConfig):
+    from c2g_core.pipeline import GraspEngine  # noqa: PLC0415
+
+    hand = None
+    if cfg.hand != "default":
+        from c2g_core.hand import load_mano  # noqa: PLC0415
+
+        hand = load_mano(cfg.hand, flat_hand_mean=True)
+    try:
+        return GraspEngine.from_pretrained(cfg.checkpoint, hand=hand)
+    except FileNotFoundError as err:
+        sys.exit(f"c2g-viz: cannot load the networks: {err}")
+
+
+def _load_object(cfg: VizConfig):
+    from c2g_core.geometry import ObjectLoadError, load_object  # noqa: PLC0415
+
+    try:
+        return load_object(cfg.object, num_points=cfg.num_points)
+    except ObjectLoadError as err:
+        sys.exit(f"c2g-viz: {err}")
+
+
+def export_gif(cfg: VizConfig) -> Path:
+    """Render the interpolation between z_A(seed_a) and z_B(seed_b) to ``cfg.export_gif``."""
+    from c2g_viz.export import interpolation_gif  # noqa: PLC0415
+
+    assert cfg.export_gif is not None
+    if cfg.frames < 2:
+        sys.exit("c2g-viz: --frames must be at least 2")
+    obj, engine = _load_object(cfg), _load_engine(cfg)
+    z_a, z_b = engine.sample_latents(1, cfg.seed_a)[0], engine.sample_latents(1, cfg.seed_b)[0]
+    t = time.perf_counter()
+    data, backend = interpolation_gif(engine, obj, z_a, z_b, cfg.frames, cfg.size, cfg.interpolation, cfg.renderer)
+    out = cfg.export_gif
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_bytes(data)
+    print(f"c2g-viz: wrote {out} ({cfg.frames} frames, {cfg.size}×{cfg.size}, {backend}, "
+          f"{time.perf_counter() - t:.1f} s)")  # fmt: skip
+    return out
+
+
+def serve(cfg: VizConfig) -> None:
+    """Serve the viewer until Ctrl-C."""
+    import viser  # noqa: PLC0415
+
+    from c2g_core.geometry import resolve_object_path  # noqa: PLC0415
+    from c2g_viz.app import ViewerApp, bundled_labels  # noqa: PLC0415
+    from c2g_viz.session import SessionConfig  # noqa: PLC0415
+
+    if cfg.host not in LOOPBACK:
+        log.warning("c2g-viz: listening on %s: anyone who can reach this machine can open the viewer and upload "
+                    "meshes to it", cfg.host)  # fmt: skip
+    obj, engine = _load_object(cfg), _load_engine(cfg)
+    path = resolve_object_path(cfg.object)
+    labels = bundled_labels()
+    label = next((k for k, v in labels.items() if v == path.name and path.parent.name == "objects"), path.stem)
+    scfg = SessionConfig(refine_steps=cfg.refine_steps, gif_frames=cfg.frames, gif_size=min(cfg.size, 512),
+                         gif_backend=cfg.renderer, max_upload_bytes=int(cfg.max_upload_mb * 1e6),
+                         num_points=cfg.num_points)  # fmt: skip
+    server = viser.ViserServer(host=cfg.host, port=cfg.port, label="c2g-viz", verbose=False)
+    ViewerApp(server, engine, obj, label, scfg, seed_a=cfg.seed_a, seed_b=cfg.seed_b, shadows=cfg.shadows,
+              object_source=str(path))  # fmt: skip
+    shown = "127.0.0.1" if cfg.host in ("0.0.0.0", "::") else cfg.host
+    print(f"c2g-viz: open http://{shown}:{server.get_port()}/ in a browser (Ctrl-C to stop)", flush=True)
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.stop()
+
+
+def main(cfg: VizConfig) -> None:
+    """Run the viewer (or the GIF export) for ``cfg``."""
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    if cfg.export_gif is not None:
+        export_gif(cfg)
+    else:
+        serve(cfg)
 
 
 def entrypoint() -> None:
     """Run ``c2g-viz``."""
-    cfg = tyro.cli(VizConfig)
-    logging.basicConfig(level=logging.INFO, format="%(message)s")
-    from c2g_viz.app import run
-
-    if cfg.host not in ("127.0.0.1", "localhost", "::1"):
-        log.warning("listening on %s: anyone who can reach this machine can open the viewer", cfg.host)
-    run(cfg)
+    main(tyro.cli(VizConfig))
 
 
 if __name__ == "__main__":
     entrypoint()
-
-
-__all__ = ["VizConfig", "entrypoint", "Path"]

@@ -1,0 +1,120 @@
+"""GUI builders: the five folders of the page and the handles they return (labels are the on-screen text)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import viser
+import viser.uplot
+
+from c2g_core.hand.topology import PART_NAMES
+from c2g_viz.uploads import UPLOAD_TYPES
+
+MODES: dict[str, str] = {"PAP": "pap", "global": "global", "none": "none"}
+"""'Mode' dropdown label -> refinement mode of ``GraspEngine.refine``."""
+_PART_STROKES = ("#7f7f7f", "#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd")
+_LOSS_STROKES = ("#111111", "#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2")
+
+
+@dataclasses.dataclass(frozen=True)
+class PanelDefaults:
+    """Initial values of the controls."""
+
+    bundled_objects: tuple[str, ...]
+    object_name: str
+    seed_a: int = 0
+    seed_b: int = 1
+    refine_steps: int = 200
+    gif_frames: int = 24
+
+
+@dataclasses.dataclass
+class ControlPanel:
+    """Every GUI handle of one session."""
+
+    gui_bundled: viser.GuiDropdownHandle
+    gui_upload: viser.GuiUploadButtonHandle
+    gui_object_info: viser.GuiMarkdownHandle
+    gui_sample_a: viser.GuiButtonHandle
+    gui_sample_b: viser.GuiButtonHandle
+    gui_seed_a: viser.GuiNumberHandle
+    gui_seed_b: viser.GuiNumberHandle
+    gui_alpha: viser.GuiSliderHandle
+    gui_interp: viser.GuiDropdownHandle
+    gui_show_raw: viser.GuiCheckboxHandle
+    gui_show_refined: viser.GuiCheckboxHandle
+    gui_translucent: viser.GuiCheckboxHandle
+    gui_grasp_info: viser.GuiMarkdownHandle
+    gui_mode: viser.GuiDropdownHandle
+    gui_steps: viser.GuiNumberHandle
+    gui_run: viser.GuiButtonHandle
+    gui_iteration: viser.GuiSliderHandle
+    gui_play: viser.GuiButtonHandle
+    gui_highlight: viser.GuiCheckboxHandle
+    gui_parts_text: viser.GuiMarkdownHandle
+    gui_loss_plot: viser.GuiUplotHandle
+    gui_part_plot: viser.GuiUplotHandle
+    gui_gif_frames: viser.GuiNumberHandle
+    gui_export_gif: viser.GuiButtonHandle
+    gui_export_grasp: viser.GuiButtonHandle
+
+    @property
+    def mode(self) -> str:
+        return MODES[str(self.gui_mode.value)]
+
+
+def _empty_plot(gui: viser.GuiApi, title: str, names: tuple[str, ...], strokes: tuple[str, ...], log: bool):
+    x = np.array([0.0, 1.0])
+    series = (viser.uplot.Series(label="iteration"),) + tuple(
+        viser.uplot.Series(label=n, stroke=s, width=1.5) for n, s in zip(names, strokes)
+    )
+    scales = {"y": viser.uplot.Scale(distr=3)} if log else None
+    return gui.add_uplot(data=(x,) + tuple(np.zeros(2) for _ in names), series=series, title=title,
+                         scales=scales, aspect=1.6)  # fmt: skip
+
+
+def make_loss_plot(gui: viser.GuiApi, names: tuple[str, ...]) -> viser.GuiUplotHandle:
+    """The 'Loss terms' plot for these loss names (log scale)."""
+    return _empty_plot(gui, "Loss terms", names, _LOSS_STROKES, log=True)
+
+
+def make_control_panel(gui: viser.GuiApi, d: PanelDefaults) -> ControlPanel:
+    """Build the folders "Object", "Contact latent", "Grasp", "Refinement" and "Export"."""
+    with gui.add_folder("Object"):
+        options = d.bundled_objects if d.object_name in d.bundled_objects else (d.object_name, *d.bundled_objects)
+        gui_bundled = gui.add_dropdown("Bundled object", options=options, initial_value=d.object_name)
+        gui_upload = gui.add_upload_button("Load object", icon=viser.Icon.UPLOAD, mime_type=",".join(UPLOAD_TYPES),
+                                           hint="A mesh from your disk: " + " ".join(UPLOAD_TYPES))  # fmt: skip
+        gui_object_info = gui.add_markdown("")
+    with gui.add_folder("Contact latent"):
+        gui_sample_a = gui.add_button("Sample A", hint="New z_A ~ N(0, I) with a fresh seed")
+        gui_seed_a = gui.add_number("Seed A", initial_value=d.seed_a, step=1)
+        gui_sample_b = gui.add_button("Sample B", hint="New z_B ~ N(0, I) with a fresh seed")
+        gui_seed_b = gui.add_number("Seed B", initial_value=d.seed_b, step=1)
+        gui_alpha = gui.add_slider("A → B", min=0.0, max=1.0, step=0.01, initial_value=0.0)
+        gui_interp = gui.add_dropdown("Interpolation", options=("linear", "slerp"), initial_value="linear")
+    with gui.add_folder("Grasp"):
+        gui_show_raw = gui.add_checkbox("GraspNet hand", initial_value=True, hint="The raw GraspNet output")
+        gui_show_refined = gui.add_checkbox("Refined hand", initial_value=True,
+                                            hint="The refinement result at the current 'Iteration'")  # fmt: skip
+        gui_translucent = gui.add_checkbox("Translucent", initial_value=False)
+        gui_grasp_info = gui.add_markdown("")
+    with gui.add_folder("Refinement"):
+        gui_mode = gui.add_dropdown("Mode", options=tuple(MODES), initial_value="PAP")
+        gui_steps = gui.add_number("Steps", initial_value=d.refine_steps, min=1, max=2000, step=1)
+        gui_run = gui.add_button("Run refinement", icon=viser.Icon.PLAYER_TRACK_NEXT)
+        gui_iteration = gui.add_slider("Iteration", min=0, max=max(1, d.refine_steps), step=1, initial_value=0,
+                                       disabled=True)  # fmt: skip
+        gui_play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, disabled=True)
+        gui_highlight = gui.add_checkbox("Highlight penetrating fingers", initial_value=True,
+                                         hint="Red: penetrating · orange: being optimised · grey: frozen")  # fmt: skip
+        gui_parts_text = gui.add_markdown("*Run refinement to see which parts PAP selects.*")
+        gui_loss_plot = make_loss_plot(gui, ("total",))
+        gui_part_plot = _empty_plot(gui, "Penetrating vertices per part", PART_NAMES, _PART_STROKES, log=False)
+    with gui.add_folder("Export"):
+        gui_gif_frames = gui.add_number("GIF frames", initial_value=d.gif_frames, min=2, max=120, step=1)
+        gui_export_gif = gui.add_button("Export GIF", icon=viser.Icon.MOVIE, hint="The A → B interpolation")
+        gui_export_grasp = gui.add_button("Export grasp", icon=viser.Icon.DOWNLOAD,
+                                          hint="hand.ply + scene.glb + grasp.npz (zip)")  # fmt: skip
+    return ControlPanel(**{k: v for k, v in locals().items() if k.startswith("gui_")})

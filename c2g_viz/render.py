@@ -1,0 +1,215 @@
+"""Offscreen frames without a browser or a display: pyrender through EGL, else OSMesa, else matplotlib.
+
+PyOpenGL picks its platform from ``PYOPENGL_PLATFORM`` when it is first imported, so the backend is chosen once per
+process: a user-set ``PYOPENGL_PLATFORM`` is tried first, then ``egl``, then ``osmesa``; when neither can create a
+context the (flat-shaded, slower-looking but dependency-free) matplotlib renderer is used. The choice is logged.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import os
+import sys
+import threading
+from typing import Literal, Protocol
+
+import numpy as np
+import trimesh
+
+log = logging.getLogger(__name__)
+
+Backend = Literal["auto", "egl", "osmesa", "matplotlib"]
+_RENDER_LOCK = threading.Lock()  # one GL context at a time per process
+_PYRENDER_PLATFORM: str | None = None  # the platform PyOpenGL was initialised with in this process
+
+
+@dataclasses.dataclass(frozen=True)
+class FrameScene:
+    """Everything drawn in one frame (object frame, metres; colours uint8 RGB)."""
+
+    object_vertices: np.ndarray  # (Vo, 3)
+    object_faces: np.ndarray  # (Fo, 3)
+    object_rgb: np.ndarray  # (Vo, 3) per-vertex colours
+    points: np.ndarray  # (N, 3) contact points, drawn as dots
+    point_rgb: np.ndarray  # (N, 3)
+    hand_vertices: np.ndarray | None  # (V, 3)
+    hand_faces: np.ndarray | None  # (F, 3)
+    hand_rgb: np.ndarray | None  # (V, 3)
+
+
+@dataclasses.dataclass(frozen=True)
+class Camera:
+    """A look-at pinhole camera."""
+
+    eye: np.ndarray
+    target: np.ndarray
+    up: np.ndarray
+    yfov: float = np.pi / 4.0
+
+
+def frame_camera(points: np.ndarray, direction=(0.9, -1.3, 0.8), up=(0.0, 0.0, 1.0), yfov: float = np.pi / 4) -> Camera:
+    """A camera that looks at the centre of ``points`` from ``direction`` and fits them all in view."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    radius = max(float(np.linalg.norm(pts - centre, axis=1).max()), 1e-3)
+    d = np.asarray(direction, dtype=np.float64)
+    d /= np.linalg.norm(d)
+    dist = radius / np.sin(yfov / 2.0) * 1.05
+    return Camera(eye=centre + d * dist, target=centre, up=np.asarray(up, dtype=np.float64), yfov=yfov)
+
+
+def _look_at(cam: Camera) -> np.ndarray:
+    """Camera-to-world pose with the camera looking down its −z (OpenGL convention)."""
+    f = cam.target - cam.eye
+    f /= np.linalg.norm(f)
+    r = np.cross(f, cam.up)
+    if np.linalg.norm(r) < 1e-6:
+        r = np.cross(f, np.array([0.0, 1.0, 0.0]))
+    r /= np.linalg.norm(r)
+    u = np.cross(r, f)
+    pose = np.eye(4)
+    pose[:3, 0], pose[:3, 1], pose[:3, 2], pose[:3, 3] = r, u, -f, cam.eye
+    return pose
+
+
+class FrameRenderer(Protocol):
+    backend: str
+
+    def render(self, scene: FrameScene, camera: Camera) -> np.ndarray:
+        """Return an (H, W, 3) uint8 image."""
+        ...
+
+    def close(self) -> None: ...
+
+
+class _PyrenderRenderer:
+    def __init__(self, platform: str, width: int, height: int) -> None:
+        global _PYRENDER_PLATFORM  # noqa: PLW0603 - PyOpenGL binds one platform per process
+        if _PYRENDER_PLATFORM is not None and _PYRENDER_PLATFORM != platform:
+            raise RuntimeError(f"PyOpenGL is already initialised for {_PYRENDER_PLATFORM!r} in this process")
+        if _PYRENDER_PLATFORM is None:
+            if any(m == "OpenGL" or m.startswith("OpenGL.") for m in sys.modules) and (
+                os.environ.get("PYOPENGL_PLATFORM") != platform
+            ):
+                raise RuntimeError("PyOpenGL was imported before c2g_viz.render chose a platform")
+            os.environ["PYOPENGL_PLATFORM"] = platform
+        try:
+            import pyrender  # noqa: PLC0415
+
+            self._renderer = pyrender.OffscreenRenderer(width, height, point_size=max(2.0, width / 170.0))
+        except Exception:
+            if _PYRENDER_PLATFORM is None:  # forget the half-initialised modules so another platform can try
+                for name in [m for m in sys.modules if m.split(".")[0] in ("OpenGL", "pyrender")]:
+                    del sys.modules[name]
+            raise
+        _PYRENDER_PLATFORM = platform
+        self._pyrender = pyrender
+        self.backend = f"pyrender-{platform}"
+
+    def render(self, scene: FrameScene, camera: Camera) -> np.ndarray:
+        pr = self._pyrender
+        s = pr.Scene(bg_color=[1.0, 1.0, 1.0, 1.0], ambient_light=[0.35, 0.35, 0.35])
+        obj = trimesh.Trimesh(scene.object_vertices, scene.object_faces, vertex_colors=scene.object_rgb, process=False)
+        s.add(pr.Mesh.from_trimesh(obj, smooth=True))
+        if len(scene.points):
+            s.add(pr.Mesh.from_points(np.asarray(scene.points, np.float32), colors=scene.point_rgb / 255.0))
+        if scene.hand_vertices is not None:
+            hand = trimesh.Trimesh(scene.hand_vertices, scene.hand_faces, vertex_colors=scene.hand_rgb, process=False)
+            s.add(pr.Mesh.from_trimesh(hand, smooth=True))
+        pose = _look_at(camera)
+        s.add(pr.PerspectiveCamera(yfov=camera.yfov, aspectRatio=self._renderer.viewport_width /
+                                   self._renderer.viewport_height), pose=pose)  # fmt: skip
+        s.add(pr.DirectionalLight(color=np.ones(3), intensity=3.0), pose=pose)
+        color, _ = self._renderer.render(s)
+        return np.ascontiguousarray(color[..., :3])
+
+    def close(self) -> None:
+        self._renderer.delete()
+
+
+class _MatplotlibRenderer:
+    """Flat-shaded fallback: object and hand triangles in one depth-sorted collection (painter's algorithm)."""
+
+    backend = "matplotlib"
+
+    def __init__(self, width: int, height: int) -> None:
+        import matplotlib  # noqa: PLC0415
+
+        matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt  # noqa: PLC0415
+
+        self._plt = plt
+        self._w, self._h = width, height
+
+    def render(self, scene: FrameScene, camera: Camera) -> np.ndarray:
+        from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: PLC0415
+
+        fig = self._plt.figure(figsize=(self._w / 100, self._h / 100), dpi=100)
+        try:
+            ax = fig.add_axes((0, 0, 1, 1), projection="3d")
+            ax.set_proj_type("persp")
+            tris, cols = [scene.object_vertices[scene.object_faces]], [scene.object_rgb[scene.object_faces].mean(1)]
+            if scene.hand_vertices is not None:
+                tris.append(scene.hand_vertices[scene.hand_faces])
+                cols.append(scene.hand_rgb[scene.hand_faces].mean(1))
+            tri = np.concatenate(tris)
+            col = np.concatenate(cols) / 255.0
+            n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+            n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+            view = camera.eye - camera.target
+            view /= np.linalg.norm(view)
+            shade = 0.45 + 0.55 * np.abs(n @ view)
+            ax.add_collection3d(Poly3DCollection(tri, facecolors=np.clip(col * shade[:, None], 0, 1), linewidths=0))
+            pts = tri.reshape(-1, 3)
+            centre, half = camera.target, float(np.abs(pts - camera.target).max())
+            for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
+                setter(c - half, c + half)
+            ax.set_box_aspect((1, 1, 1))
+            elev = np.degrees(np.arcsin(view[2]))
+            azim = np.degrees(np.arctan2(view[1], view[0]))
+            ax.view_init(elev=elev, azim=azim)
+            ax.set_axis_off()
+            fig.canvas.draw()
+            img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+        finally:
+            self._plt.close(fig)
+        return img
+
+    def close(self) -> None:
+        pass
+
+
+def open_renderer(width: int, height: int, backend: Backend = "auto") -> FrameRenderer:
+    """Create an offscreen renderer, falling back from EGL to OSMesa to matplotlib (logged) for ``"auto"``."""
+    if backend == "matplotlib":
+        return _MatplotlibRenderer(width, height)
+    if backend in ("egl", "osmesa"):
+        return _PyrenderRenderer(backend, width, height)
+    order = [_PYRENDER_PLATFORM] if _PYRENDER_PLATFORM else []
+    user = os.environ.get("PYOPENGL_PLATFORM")
+    order += [p for p in (user, "egl", "osmesa") if p and p not in order]
+    for platform in order:
+        try:
+            r = _PyrenderRenderer(platform, width, height)
+            log.debug("offscreen renderer: %s", r.backend)
+            return r
+        except Exception as err:  # missing libEGL/libOSMesa, no device, pyrender not installed ...
+            log.warning("offscreen rendering with pyrender/%s is unavailable (%s: %s); trying the next renderer",
+                        platform, type(err).__name__, err)  # fmt: skip
+    log.warning("falling back to the matplotlib renderer (flat shading); install pyrender and libEGL for better GIFs")
+    return _MatplotlibRenderer(width, height)
+
+
+def render_frames(scenes: list[FrameScene], size: int, backend: Backend = "auto") -> tuple[list[np.ndarray], str]:
+    """Render ``scenes`` with one camera that fits all of them; return the frames and the backend used."""
+    parts = [s.object_vertices for s in scenes] + [s.hand_vertices for s in scenes if s.hand_vertices is not None]
+    everything = np.concatenate(parts)
+    cam = frame_camera(everything)
+    with _RENDER_LOCK:
+        r = open_renderer(size, size, backend)
+        try:
+            return [r.render(s, cam) for s in scenes], r.backend
+        finally:
+            r.close()

@@ -1,0 +1,533 @@
+"""Per-client state: the client's object, latents, GraspNet hand and refinement trajectory, and its callbacks.
+
+Callbacks stay thin (read handles → call ``GraspEngine`` → write handles). They run on viser's thread pool, so
+every state change happens under ``ClientSession.lock``. The latent slider goes through a one-thread
+:class:`LatestWorker`: only the newest value is computed, and while idle the worker pre-computes the slider's
+remaining stops so dragging becomes a lookup.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import logging
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import viser
+
+from c2g_core.geometry import ObjectMesh, load_object
+from c2g_core.hand.topology import FINGER_PARTS, PART_NAMES
+from c2g_core.pipeline import GraspEngine
+from c2g_core.structs import HandParams
+from c2g_viz import export, scene
+from c2g_viz.colors import REFINED_HAND_RGB, STATE_RGB, part_states
+from c2g_viz.panels import ControlPanel, PanelDefaults, make_control_panel, make_loss_plot
+from c2g_viz.render import Backend
+from c2g_viz.uploads import UploadError, load_uploaded_object
+
+log = logging.getLogger(__name__)
+
+BLOCK_NAMES: tuple[str, ...] = ("global_orient", "transl", *(PART_NAMES[p] for p in FINGER_PARTS))
+"""Refinement parameter blocks, in the order of ``RefineTrajectory.active_blocks``."""
+ALPHA_STOPS = 100  # the "A → B" slider has step 1 / ALPHA_STOPS
+
+
+@dataclasses.dataclass(frozen=True)
+class SessionConfig:
+    """Settings shared by every client session."""
+
+    refine_steps: int = 200
+    """Initial value of the refinement "Steps"."""
+    gif_frames: int = 24
+    """Initial number of frames of "Export GIF"."""
+    gif_size: int = 384
+    """Side of the exported GIF, pixels."""
+    gif_backend: Backend = "auto"
+    """Offscreen renderer of the GIF export."""
+    max_upload_bytes: int = 20_000_000
+    """Largest accepted upload."""
+    num_points: int = 2048
+    """Surface points sampled on uploaded objects (the networks' N)."""
+    prefetch: bool = True
+    """Pre-compute the "A → B" stops in the background after sampling, so dragging is a lookup."""
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspFrame:
+    """A contact map and GraspNet's hand for it."""
+
+    contact: np.ndarray  # (N,)
+    vertices: np.ndarray  # (V, 3)
+    params: dict[str, np.ndarray]  # global_orient (3,), hand_pose (45,), transl (3,), absolute
+
+
+@dataclasses.dataclass(frozen=True)
+class RefinementView:
+    """A recorded refinement, ready to scrub."""
+
+    mode: str
+    vertices: np.ndarray  # (T+1, V, 3)
+    params: dict[str, np.ndarray]  # each (T+1, ·), absolute hand pose
+    part_counts: np.ndarray  # (T+1, 6)
+    active_blocks: np.ndarray  # (T+1, 7)
+    losses: dict[str, np.ndarray]  # name -> (T+1,)
+
+    @property
+    def num_steps(self) -> int:
+        return len(self.vertices) - 1
+
+
+class LatestWorker:
+    """One background thread that runs only the newest submitted job, and ``idle()`` while nothing is pending."""
+
+    def __init__(self, name: str, idle: Callable[[], bool] | None = None) -> None:
+        self._cv = threading.Condition()
+        self._job: Callable[[], None] | None = None
+        self._busy = False
+        self._stop = False
+        self._idle = idle
+        self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
+        self._thread.start()
+
+    def submit(self, job: Callable[[], None]) -> None:
+        """Queue ``job``, replacing any job not started yet."""
+        with self._cv:
+            self._job = job
+            self._cv.notify_all()
+
+    def wait(self, timeout: float = 60.0) -> bool:
+        """Block until no job is pending or running (idle work is not waited for)."""
+        end = time.monotonic() + timeout
+        with self._cv:
+            while self._job is not None or self._busy:
+                if not self._cv.wait(max(0.0, end - time.monotonic())):
+                    return False
+        return True
+
+    def stop(self) -> None:
+        with self._cv:
+            self._stop = True
+            self._cv.notify_all()
+
+    def _loop(self) -> None:
+        idle_done = False
+        while True:
+            with self._cv:
+                while self._job is None and not self._stop and (idle_done or self._idle is None):
+                    self._cv.wait()
+                if self._stop:
+                    return
+                job, self._job = self._job, None
+                self._busy = job is not None
+            try:
+                if job is not None:
+                    job()
+                    idle_done = False
+                else:
+                    assert self._idle is not None
+                    idle_done = not self._idle()
+            except Exception:  # a failing job must not kill the worker
+                log.exception("viewer background job failed")
+            finally:
+                with self._cv:
+                    self._busy = False
+                    self._cv.notify_all()
+
+
+class ClientSession:
+    """One connected client: its own object, latents, hand, trajectory, GUI and scene nodes.
+
+    Args:
+        engine: The shared engine (it serialises its own calls).
+        target: Where the GUI and the scene live: a ``viser.ClientHandle`` (normal use) or the ``ViserServer``
+            (tests without a browser).
+        obj: The first object.
+        defaults: Initial control values.
+        cfg: Settings.
+        sources: What each "Bundled object" label loads (a path or bundled name); a label maps to itself otherwise.
+    """
+
+    def __init__(self, engine: GraspEngine, target: Any, obj: ObjectMesh, defaults: PanelDefaults,
+                 cfg: SessionConfig | None = None, sources: dict[str, str] | None = None) -> None:  # fmt: skip
+        cfg = cfg if cfg is not None else SessionConfig()
+        self.engine, self.target, self.cfg = engine, target, cfg
+        self.client: viser.ClientHandle | None = target if isinstance(target, viser.ClientHandle) else None
+        self.lock = threading.RLock()
+        self._task_lock = threading.Lock()  # long button actions: one at a time, extra clicks dropped
+        self._play_stop = threading.Event()
+        self._play_thread: threading.Thread | None = None
+        self.obj = obj
+        self.object_label = defaults.object_name
+        self.sources = dict(sources or {})  # dropdown label -> path or bundled name
+        self.last_export: tuple[str, bytes] | None = None
+        self.seed_a, self.seed_b = defaults.seed_a, defaults.seed_b
+        self.z_a = engine.sample_latents(1, self.seed_a)[0]
+        self.z_b = engine.sample_latents(1, self.seed_b)[0]
+        self.cache: dict[tuple[str, int], GraspFrame] = {}
+        self.generation = 0  # bumped whenever the contact map changes
+        self.refinement: RefinementView | None = None
+        self.iteration = 0
+        self.part_faces = scene.split_faces_by_part(engine.hand.faces.numpy(), engine.hand.parts.numpy())
+        self.panel: ControlPanel = make_control_panel(target.gui, defaults)
+        self.frame = self._compute(0.0, "linear")
+        self.nodes = scene.create_scene(target.scene, obj, self.frame.vertices, self.part_faces)
+        self._apply_frame(self.frame)
+        self._show_object_info()
+        self._fit_camera()
+        self._loss_names: tuple[str, ...] = ("total",)
+        self.worker = LatestWorker(f"c2g-viz-latent-{id(self)}", idle=self._prefetch if cfg.prefetch else None)
+        self._connect()
+
+    # ------------------------------------------------------------------ plumbing
+    def notify(self, title: str, body: str = "", *, error: bool = False, loading: bool = False,
+               auto_close: float | None = 4.0):  # fmt: skip
+        """Show a notification on this client (log only when there is no browser client)."""
+        (log.warning if error else log.info)("%s: %s", title, body)
+        if self.client is None:
+            return None
+        return self.client.add_notification(title, body, loading=loading, with_close_button=not loading,
+                                            auto_close_seconds=None if loading else auto_close,
+                                            color="red" if error else None)  # fmt: skip
+
+    def atomic(self):
+        return self.target.atomic() if hasattr(self.target, "atomic") else contextlib.nullcontext()
+
+    def close(self) -> None:
+        self._play_stop.set()
+        self.worker.stop()
+
+    def _button_task(self, button: viser.GuiButtonHandle, fn: Callable[[], None]) -> None:
+        if not self._task_lock.acquire(blocking=False):
+            self.notify("Busy", "another action is still running", auto_close=2.0)
+            return
+        button.disabled = True
+        try:
+            fn()
+        except Exception as err:  # errors go to the user, never up into viser
+            log.exception("viewer action failed")
+            self.notify("Error", f"{type(err).__name__}: {err}", error=True, auto_close=10.0)
+        finally:
+            button.disabled = False
+            self._task_lock.release()
+
+    def _connect(self) -> None:
+        p = self.panel
+        p.gui_alpha.on_update(lambda _: self.worker.submit(self.update_latent))
+        p.gui_interp.on_update(lambda _: self.worker.submit(self.update_latent))
+        p.gui_sample_a.on_click(lambda _: self.sample("a"))
+        p.gui_sample_b.on_click(lambda _: self.sample("b"))
+        p.gui_seed_a.on_update(lambda _: self.sample("a", int(p.gui_seed_a.value)))
+        p.gui_seed_b.on_update(lambda _: self.sample("b", int(p.gui_seed_b.value)))
+        p.gui_bundled.on_update(lambda _: self._button_task(p.gui_bundled, self._load_bundled))
+        p.gui_upload.on_upload(lambda _: self._button_task(p.gui_upload, self._load_upload))
+        p.gui_show_raw.on_update(lambda _: self._show_visibility())
+        p.gui_show_refined.on_update(lambda _: self._show_visibility())
+        p.gui_translucent.on_update(lambda _: self._show_visibility())
+        p.gui_run.on_click(lambda _: self._button_task(p.gui_run, self.run_refinement))
+        p.gui_iteration.on_update(lambda _: self.show_iteration())
+        p.gui_highlight.on_update(lambda _: self.show_iteration())
+        p.gui_play.on_click(lambda _: self.toggle_play())
+        p.gui_export_gif.on_click(lambda _: self._button_task(p.gui_export_gif, self.export_gif))
+        p.gui_export_grasp.on_click(lambda _: self._button_task(p.gui_export_grasp, self.export_grasp))
+
+    # ------------------------------------------------------------------ object
+    def _fit_camera(self) -> None:
+        r = float(np.linalg.norm(np.asarray(self.obj.extents))) * 0.5 + 0.1  # object plus a hand's reach
+        eye = np.array([0.9, -1.3, 0.8]) / np.linalg.norm([0.9, -1.3, 0.8]) * r * 2.4
+        cam = self.client.camera if self.client is not None else getattr(self.target, "initial_camera", None)
+        if cam is not None:
+            cam.up_direction = (0.0, 0.0, 1.0)
+            cam.position = tuple(eye)
+            cam.look_at = (0.0, 0.0, 0.0)
+
+    def _show_object_info(self) -> None:
+        e = np.asarray(self.obj.extents) * 100
+        self.panel.gui_object_info.content = (
+            f"**{self.obj.name}** · {e[0]:.1f} × {e[1]:.1f} × {e[2]:.1f} cm · {len(self.obj.points)} points"
+            + ("" if self.obj.watertight else " · *not watertight*")
+        )
+
+    def set_object(self, obj: ObjectMesh) -> None:
+        """Replace the object: new nodes for it, a new contact map and hand, the trajectory dropped."""
+        with self.lock:
+            self.cache.clear()
+            frame = self._compute(float(self.panel.gui_alpha.value), str(self.panel.gui_interp.value), obj)
+            with self.atomic():
+                scene.replace_object(self.target.scene, self.nodes, obj)
+                self.obj = obj
+                self._apply_frame(frame)
+                self._show_object_info()
+            self._fit_camera()
+        self.worker.submit(lambda: None)  # wake the prefetcher for the new object
+
+    def _load_bundled(self) -> None:
+        label = str(self.panel.gui_bundled.value)
+        if label == self.object_label:
+            return
+        n = self.notify("Loading object", label, loading=True)
+        try:
+            self.set_object(load_object(self.sources.get(label, label), num_points=len(self.obj.points)))
+            self.object_label = label
+        finally:
+            if n is not None:
+                n.remove()
+
+    def _load_upload(self) -> None:
+        f = self.panel.gui_upload.value
+        try:
+            obj, warns = load_uploaded_object(f.name, f.content, max_bytes=self.cfg.max_upload_bytes,
+                                              num_points=len(self.obj.points))  # fmt: skip
+        except UploadError as err:
+            self.notify("Upload refused", str(err), error=True, auto_close=10.0)
+            return
+        for w in warns:
+            self.notify("Object warning", w, auto_close=10.0)
+        self.set_object(obj)
+        self.object_label = f"upload:{obj.name}"
+        self.notify("Object loaded", f"{obj.name}: {len(obj.faces)} faces")
+
+    # ------------------------------------------------------------------ latent → contact → hand
+    def _compute(self, alpha: float, method: str, obj: ObjectMesh | None = None) -> GraspFrame:
+        """The frame for ``alpha`` (cached per slider stop for the current object and latents)."""
+        key = (method, int(round(alpha * ALPHA_STOPS)))
+        hit = self.cache.get(key)
+        if hit is not None:
+            return hit
+        obj = obj if obj is not None else self.obj
+        z = self.engine.interpolate(self.z_a, self.z_b, np.array([alpha]), method=method)  # type: ignore[arg-type]
+        contact = self.engine.decode_contact(obj, z)
+        pred = self.engine.predict_grasp(obj, contact)
+        p = pred.params.to_numpy()
+        frame = GraspFrame(contact[0], pred.vertices[0], {k: v[0] for k, v in p.items()})
+        self.cache[key] = frame
+        return frame
+
+    def _apply_frame(self, frame: GraspFrame) -> None:
+        self.frame = frame
+        self.generation += 1
+        scene.show_contact(self.nodes, frame.contact)
+        self.nodes.raw_hand.set_vertices(frame.vertices)
+        if self.refinement is not None:
+            self.refinement = None  # it belonged to the previous contact map
+            self.panel.gui_iteration.disabled = True
+            self.panel.gui_play.disabled = True
+            self.panel.gui_parts_text.content = "*The contact map changed: run the refinement again.*"
+        self._show_visibility()
+        c = frame.contact
+        self.panel.gui_grasp_info.content = (
+            f"z_A seed {self.seed_a} · z_B seed {self.seed_b} · α = {float(self.panel.gui_alpha.value):.2f} · "
+            f"contact > 0.5 on {int((c > 0.5).sum())}/{len(c)} points"
+        )
+
+    def update_latent(self) -> None:
+        """Show the contact map and hand for the current "A → B" value (the newest one: read under the lock)."""
+        with self.lock:
+            frame = self._compute(float(self.panel.gui_alpha.value), str(self.panel.gui_interp.value))
+            with self.atomic():
+                self._apply_frame(frame)
+
+    def _prefetch(self) -> bool:
+        """Compute one missing slider stop nearest the current value; False when all are cached."""
+        with self.lock:
+            method = str(self.panel.gui_interp.value)
+            here = int(round(float(self.panel.gui_alpha.value) * ALPHA_STOPS))
+            missing = [i for i in range(ALPHA_STOPS + 1) if (method, i) not in self.cache]
+            if not missing:
+                return False
+            i = min(missing, key=lambda j: abs(j - here))
+            self._compute(i / ALPHA_STOPS, method)
+            return True
+
+    def sample(self, which: str, seed: int | None = None) -> None:
+        """Draw a new z_A or z_B (a fresh seed unless ``seed`` is given) and show the result."""
+        with self.lock:
+            old = self.seed_a if which == "a" else self.seed_b
+            if seed is None:
+                seed = max(self.seed_a, self.seed_b) + 1
+            elif seed == old:
+                return
+            z = self.engine.sample_latents(1, seed)[0]
+            if which == "a":
+                self.seed_a, self.z_a = seed, z
+                self.panel.gui_seed_a.value = seed  # re-enters sample() with the same seed: a no-op
+            else:
+                self.seed_b, self.z_b = seed, z
+                self.panel.gui_seed_b.value = seed
+            self.cache.clear()
+        self.worker.submit(self.update_latent)
+
+    # ------------------------------------------------------------------ grasp display
+    def _show_visibility(self) -> None:
+        with self.lock:
+            p = self.panel
+            opacity = scene.TRANSLUCENT_OPACITY if p.gui_translucent.value else None
+            with self.atomic():
+                self.nodes.raw_hand.set_visible(bool(p.gui_show_raw.value))
+                self.nodes.refined_hand.set_visible(bool(p.gui_show_refined.value) and self.refinement is not None)
+                self.nodes.raw_hand.set_opacity(opacity)
+                self.nodes.refined_hand.set_opacity(opacity)
+
+    # ------------------------------------------------------------------ refinement
+    def run_refinement(self) -> None:
+        """Refine the current GraspNet hand with the chosen "Mode", recording every iteration."""
+        self._play_stop.set()
+        with self.lock:
+            obj, frame, gen = self.obj, self.frame, self.generation
+            mode, steps = self.panel.mode, int(self.panel.gui_steps.value)
+        note = self.notify("Refinement", f"{mode}: 0/{steps}", loading=True)
+        last = [time.monotonic()]
+
+        def on_step(step: int, *_: Any) -> None:
+            if note is not None and time.monotonic() - last[0] > 0.5:
+                last[0] = time.monotonic()
+                note.body = f"{mode}: {step}/{steps}"
+
+        params = HandParams.from_numpy(*(frame.params[k][None] for k in ("global_orient", "hand_pose", "transl")))
+        try:
+            res = self.engine.refine(obj, frame.contact[None], params, mode=mode, steps=steps, record=True,
+                                     on_step=on_step)  # type: ignore[arg-type]  # fmt: skip
+        finally:
+            if note is not None:
+                note.remove()
+        view = self._refinement_view(mode, res)
+        with self.lock:
+            if gen != self.generation:
+                self.notify("Refinement discarded", "the contact map changed while it ran; run it again")
+                return
+            self.refinement = view
+            p = self.panel
+            with self.atomic():
+                p.gui_iteration.max = max(1, view.num_steps)
+                p.gui_iteration.disabled = view.num_steps == 0
+                p.gui_play.disabled = view.num_steps == 0
+                self._update_plots(view)
+            self._show_visibility()
+            p.gui_iteration.value = view.num_steps  # fires show_iteration
+            self.show_iteration()
+        diverged = bool(np.asarray(res.diverged).any())
+        self.notify("Refinement done", f"{mode}, {view.num_steps} iterations" + (" (diverged: reset)" if diverged
+                                                                                  else ""))  # fmt: skip
+
+    def _refinement_view(self, mode: str, res: Any) -> RefinementView:
+        traj = res.trajectory
+        assert traj is not None
+        go, hp, tr = traj.global_orient[:, 0], traj.hand_pose[:, 0], traj.transl[:, 0]  # absolute parameters
+        verts = self.engine.hand_vertices(HandParams.from_numpy(go, hp, tr))
+        return RefinementView(
+            mode=mode, vertices=verts, params={"global_orient": go, "hand_pose": hp, "transl": tr},
+            part_counts=traj.part_counts[:, 0], active_blocks=traj.active_blocks[:, 0],
+            losses={k: v[:, 0] for k, v in traj.losses.items()},
+        )  # fmt: skip
+
+    def _update_plots(self, view: RefinementView) -> None:
+        x = np.arange(view.num_steps + 1, dtype=np.float64)
+        if view.num_steps == 0:
+            x = np.array([0.0, 1.0])
+        rep = (lambda a: np.repeat(a, 2)) if view.num_steps == 0 else (lambda a: a)
+        names = tuple(view.losses)
+        if names != self._loss_names:  # a new set of loss terms: rebuild the plot in place of the old one
+            order = self.panel.gui_loss_plot.order
+            self.panel.gui_loss_plot.remove()
+            self.panel.gui_loss_plot = make_loss_plot(self.target.gui, names)
+            self.panel.gui_loss_plot.order = order
+            self._loss_names = names
+        self.panel.gui_loss_plot.data = (x,) + tuple(
+            rep(np.maximum(np.abs(np.asarray(v, np.float64)), 1e-8)) for v in view.losses.values()
+        )
+        self.panel.gui_part_plot.data = (x,) + tuple(rep(view.part_counts[:, p].astype(np.float64))
+                                                     for p in range(view.part_counts.shape[1]))  # fmt: skip
+
+    def show_iteration(self) -> None:
+        """Pose the refined hand at the current "Iteration" and colour its parts by state."""
+        with self.lock:
+            view = self.refinement
+            if view is None:
+                return
+            t = int(np.clip(int(self.panel.gui_iteration.value), 0, view.num_steps))
+            self.iteration = t
+            states = part_states(view.part_counts[t], view.active_blocks[t], PART_NAMES, BLOCK_NAMES)
+            with self.atomic():
+                self.nodes.refined_hand.set_vertices(view.vertices[t])
+                if self.panel.gui_highlight.value:
+                    self.nodes.refined_hand.set_colors([STATE_RGB[s] for s in states])
+                else:
+                    self.nodes.refined_hand.set_colors([REFINED_HAND_RGB] * len(PART_NAMES))
+                self.panel.gui_parts_text.content = self._parts_text(view, t, states)
+
+    @staticmethod
+    def _parts_text(view: RefinementView, t: int, states: list[str]) -> str:
+        active = [n for n, on in zip(BLOCK_NAMES, view.active_blocks[t].tolist()) if on]
+        pen = [f"{n} ({int(c)})" for n, c in zip(PART_NAMES, view.part_counts[t]) if c > 0]
+        frozen = [n for n, s in zip(PART_NAMES, states) if s == "frozen"]
+        mode = {"pap": "PAP", "global": "global", "none": "none"}[view.mode]
+        return (f"**Iteration {t} / {view.num_steps}** · {mode}  \n"
+                f"**Optimising:** {', '.join(active) or 'nothing'}  \n"
+                f"**Penetrating (vertices):** {', '.join(pen) or 'none'}  \n"
+                f"**Frozen parts:** {', '.join(frozen) or 'none'}")  # fmt: skip
+
+    def toggle_play(self, fps: float = 25.0) -> None:
+        """Play the trajectory from the current iteration (from 0 at the end); a second click stops it."""
+        if self._play_thread is not None and self._play_thread.is_alive():
+            self._play_stop.set()
+            return
+        if self.refinement is None:
+            return
+        self._play_stop.clear()
+
+        def play() -> None:
+            view, slider = self.refinement, self.panel.gui_iteration
+            if view is None:
+                return
+            t = 0 if int(slider.value) >= view.num_steps else int(slider.value)
+            stride = max(1, view.num_steps // 100)  # about 4 s per run
+            while t <= view.num_steps and not self._play_stop.is_set() and self.refinement is view:
+                slider.value = t  # fires show_iteration in this thread
+                time.sleep(1.0 / fps)
+                t = view.num_steps if t < view.num_steps and t + stride > view.num_steps else t + stride
+
+        self._play_thread = threading.Thread(target=play, name="c2g-viz-play", daemon=True)
+        self._play_thread.start()
+
+    # ------------------------------------------------------------------ export
+    def export_gif(self) -> None:
+        """Render the A → B interpolation offscreen and send it to the browser."""
+        with self.lock:
+            obj, z_a, z_b = self.obj, self.z_a.copy(), self.z_b.copy()
+            method, frames = str(self.panel.gui_interp.value), int(self.panel.gui_gif_frames.value)
+            name = f"c2g_{obj.name}_A{self.seed_a}_B{self.seed_b}_{method}.gif"
+        note = self.notify("Export GIF", f"rendering {frames} frames", loading=True)
+        try:
+            data, backend = export.interpolation_gif(self.engine, obj, z_a, z_b, frames, self.cfg.gif_size,
+                                                     method, self.cfg.gif_backend)  # fmt: skip
+        finally:
+            if note is not None:
+                note.remove()
+        self.last_export = (name, data)
+        self.target.send_file_download(name, data, save_immediately=True)
+        self.notify("Export GIF", f"{name} ({len(data) // 1024} KB, {backend})")
+
+    def export_grasp(self) -> None:
+        """Send the shown grasp (refined at the current iteration if shown, else GraspNet's) as a zip."""
+        with self.lock:
+            obj, frame, view, t = self.obj, self.frame, self.refinement, self.iteration
+            use_refined = view is not None and bool(self.panel.gui_show_refined.value)
+            if use_refined:
+                assert view is not None
+                verts = view.vertices[t]
+                params = {k: v[t] for k, v in view.params.items()}
+                info = {"stage": "refined", "mode": view.mode, "iteration": t}
+            else:
+                verts, params, info = frame.vertices, frame.params, {"stage": "graspnet"}
+            info |= {"seed_a": self.seed_a, "seed_b": self.seed_b, "alpha": float(self.panel.gui_alpha.value),
+                     "interpolation": str(self.panel.gui_interp.value)}  # fmt: skip
+            z = self.engine.interpolate(self.z_a, self.z_b, np.array([info["alpha"]]), info["interpolation"])
+        data = export.grasp_archive(obj, verts, self.engine.hand.faces.numpy(), params, frame.contact,
+                                    extra={"latents": z}, info=info)  # fmt: skip
+        name = f"c2g_grasp_{obj.name}.zip"
+        self.last_export = (name, data)
+        self.target.send_file_download(name, data, save_immediately=True)
+        self.notify("Export grasp", f"{name} ({len(data) // 1024} KB)")

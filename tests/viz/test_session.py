@@ -1,0 +1,169 @@
+"""Viewer logic without a browser: GUI handles driven from Python (``.value =`` fires the callbacks, with
+``ev.client`` None), assertions on the scene handles."""
+
+from __future__ import annotations
+
+import io
+import threading
+import zipfile
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+import trimesh
+import viser
+
+from c2g_core.hand.topology import PART_NAMES
+from c2g_viz.colors import STATE_RGB, contact_to_rgb, part_states
+from c2g_viz.panels import PanelDefaults
+from c2g_viz.scene import split_faces_by_part
+from c2g_viz.session import BLOCK_NAMES, ClientSession, LatestWorker, SessionConfig
+from c2g_viz.uploads import UploadError, load_uploaded_object, safe_display_name
+
+
+@pytest.fixture
+def session(engine, mug):
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    s = ClientSession(engine, server, mug, PanelDefaults(("mug", "cube"), "mug", refine_steps=4, gif_frames=4),
+                      SessionConfig(refine_steps=4, gif_frames=4, gif_size=64, prefetch=False))  # fmt: skip
+    yield s
+    s.close()
+    server.stop()
+
+
+def test_contact_colormap_and_part_states() -> None:
+    rgb = contact_to_rgb(np.array([0.0, 0.5, 1.0, np.nan, 7.0]))
+    assert rgb.dtype == np.uint8 and rgb.shape == (5, 3)
+    assert rgb[2, 0] > rgb[2, 2] and rgb[0, 2] > rgb[0, 0]  # hot is red, cold is blue
+    np.testing.assert_array_equal(rgb[3], rgb[0])
+    np.testing.assert_array_equal(rgb[4], rgb[2])
+    counts = np.array([3, 0, 5, 0, 0, 0])
+    blocks = np.array([False, False, False, True, False, False, False])  # only the index finger
+    assert part_states(counts, blocks, PART_NAMES, BLOCK_NAMES) == [
+        "penetrating", "frozen", "penetrating", "frozen", "frozen", "frozen"]  # fmt: skip
+    blocks_all = np.ones(7, bool)
+    assert part_states(np.zeros(6), blocks_all, PART_NAMES, BLOCK_NAMES) == ["optimised"] * 6
+
+
+def test_hand_faces_split_by_part_cover_every_face(engine) -> None:
+    faces, parts = engine.hand.faces.numpy(), engine.hand.parts.numpy()
+    split = split_faces_by_part(faces, parts)
+    assert len(split) == len(PART_NAMES) and sum(len(f) for f in split) == len(faces)
+    assert all(len(f) for f in split)
+
+
+def test_alpha_slider_updates_contact_and_hand(session) -> None:
+    c0 = np.array(session.nodes.contact_points.colors)
+    session.panel.gui_alpha.value = 1.0
+    assert session.worker.wait(60)
+    c1 = np.array(session.nodes.contact_points.colors)
+    assert not np.array_equal(c0, c1)
+    np.testing.assert_array_equal(c1, contact_to_rgb(session.frame.contact))
+    np.testing.assert_allclose(session.nodes.raw_hand.vertices, session.frame.vertices, atol=1e-6)
+    session.panel.gui_interp.value = "slerp"
+    assert session.worker.wait(60)
+    assert ("slerp", 100) in session.cache
+
+
+def test_latest_worker_runs_only_the_newest_job() -> None:
+    gate, started, ran = threading.Event(), threading.Event(), []
+    w = LatestWorker("test")
+    w.submit(lambda: (started.set(), gate.wait(5), ran.append(0)))
+    assert started.wait(5)
+    for i in range(1, 6):
+        w.submit(lambda i=i: ran.append(i))
+    gate.set()
+    assert w.wait(10)
+    w.stop()
+    assert ran == [0, 5]
+
+
+def test_sample_buttons_draw_new_seeds(session) -> None:
+    z_b = session.z_b.copy()
+    session.panel.gui_sample_b.value = True
+    assert session.worker.wait(60)
+    assert session.seed_b == 2 and session.panel.gui_seed_b.value == 2
+    assert not np.allclose(session.z_b, z_b)
+    session.panel.gui_seed_a.value = 7
+    assert session.worker.wait(60)
+    np.testing.assert_array_equal(session.z_a, session.engine.sample_latents(1, 7)[0])
+
+
+def test_refinement_iteration_and_highlight(session) -> None:
+    assert not session.nodes.refined_hand.visible
+    session.panel.gui_mode.value = "global"
+    session.panel.gui_run.value = True  # runs synchronously here
+    view = session.refinement
+    assert view is not None and view.num_steps == 4 and view.mode == "global"
+    assert session.nodes.refined_hand.visible and session.panel.gui_iteration.max == 4
+    np.testing.assert_allclose(session.nodes.refined_hand.vertices, view.vertices[4], atol=1e-6)
+    session.panel.gui_iteration.value = 0
+    np.testing.assert_allclose(session.nodes.refined_hand.vertices, view.vertices[0], atol=1e-6)
+    states = part_states(view.part_counts[0], view.active_blocks[0], PART_NAMES, BLOCK_NAMES)
+    assert session.nodes.refined_hand.colors == [STATE_RGB[s] for s in states]
+    assert "Iteration 0 / 4" in session.panel.gui_parts_text.content
+    session.panel.gui_highlight.value = False
+    assert len(set(session.nodes.refined_hand.colors)) == 1
+    np.testing.assert_allclose(view.vertices[0], session.frame.vertices, atol=1e-5)  # starts at GraspNet's hand
+    # moving the latent slider invalidates the trajectory
+    session.panel.gui_alpha.value = 0.5
+    assert session.worker.wait(60)
+    assert session.refinement is None and not session.nodes.refined_hand.visible
+
+
+def test_grasp_toggles(session) -> None:
+    session.panel.gui_show_raw.value = False
+    assert not session.nodes.raw_hand.visible
+    session.panel.gui_translucent.value = True
+    assert all(h.opacity is not None and h.opacity < 1 for h in session.nodes.raw_hand.parts)
+    session.panel.gui_translucent.value = False
+    assert all(h.opacity is None for h in session.nodes.raw_hand.parts)
+
+
+def test_exports(session) -> None:
+    session.panel.gui_export_gif.value = True
+    name, data = session.last_export
+    assert name.endswith(".gif")
+    frames = iio.imread(data, index=None)
+    assert frames.shape[:3] == (4, 64, 64)
+    session.panel.gui_export_grasp.value = True
+    name, data = session.last_export
+    with zipfile.ZipFile(io.BytesIO(data)) as zf:
+        assert set(zf.namelist()) == {"hand.ply", "scene.glb", "grasp.npz", "info.json"}
+        npz = np.load(io.BytesIO(zf.read("grasp.npz")))
+        assert npz["hand_verts"].shape == (1, session.engine.hand.num_verts, 3)
+        assert npz["hand_pose"].shape == (1, 45) and npz["contact"].shape == (1, len(session.obj.points))
+        hand = trimesh.load(io.BytesIO(zf.read("hand.ply")), file_type="ply", process=False)
+        assert len(hand.vertices) == session.engine.hand.num_verts
+
+
+def test_bundled_dropdown_and_upload_replace_the_object(session) -> None:
+    session.panel.gui_bundled.value = "cube"
+    assert session.obj.name == "cube"
+    assert len(np.asarray(session.nodes.object_mesh.vertices)) == len(session.obj.vertices)
+    assert len(np.asarray(session.nodes.contact_points.points)) == len(session.obj.points)
+    buf = io.BytesIO()
+    trimesh.creation.icosphere(subdivisions=2, radius=0.04).export(buf, file_type="stl")
+    obj, warns = load_uploaded_object("../../etc/ball.stl", buf.getvalue(), max_bytes=10**7, num_points=256)
+    assert obj.name == "ball" and obj.source_path is None and len(obj.points) == 256 and not warns
+    session.set_object(obj)
+    assert session.obj is obj and len(np.asarray(session.nodes.contact_points.points)) == 256
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "match"),
+    [("a.exe", b"MZ", "unsupported"), ("a.obj", b"", "empty"), ("a.obj", b"x" * 2000, "limit"),
+     ("a.ply", b"not a ply", "does not look"), ("a.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "."),
+     ("a.glb", b"glTFjunk", ".")],
+)  # fmt: skip
+def test_bad_uploads_are_refused(name, content, match) -> None:
+    with pytest.raises(UploadError, match=match):
+        load_uploaded_object(name, content, max_bytes=1000, num_points=64)
+
+
+def test_bad_upload_through_the_button_keeps_the_session(session) -> None:
+    obj = session.obj
+    session.panel.gui_upload._impl.value = viser.UploadedFile("evil.obj", b"\x00\x01garbage")
+    session._load_upload()  # what on_upload runs; the error becomes a notification
+    assert session.obj is obj
+    assert safe_display_name("../../x y$.obj") == "x_y"
