@@ -26,7 +26,12 @@ def test_core_source_never_mentions_the_viewer() -> None:
         assert "c2g_viz" not in text, path
 
 
-@pytest.mark.parametrize("cmd", [["c2g", "--help"], ["c2g", "convert-mano", "--help"], ["c2g-viz", "--help"]])
+@pytest.mark.parametrize(
+    "cmd",
+    [["c2g", "--help"], ["c2g-viz", "--help"]]
+    + [["c2g", sub, "--help"] for sub in ("data", "train", "generate", "eval", "bench", "convert-mano")]
+    + [["c2g", "data", "synth", "--help"], ["c2g", "data", "export", "--help"], ["c2g", "train", "contact", "--help"]],
+)
 def test_cli_help(cmd: list[str]) -> None:
     exe = Path(sys.executable).parent / cmd[0]
     out = subprocess.run([str(exe), *cmd[1:]], check=True, capture_output=True, text=True)

@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import tyro
 
-from c2g_core.scripts import convert_mano, generate, train
+from c2g_core.scripts import bench, convert_mano, data, evaluate, generate, train
 
 
 def _subcommands() -> dict:
     return {
+        "data": data.main,
         "train": train.main,
         "generate": generate.main,
+        "eval": evaluate.main,
+        "bench": bench.main,
         "convert-mano": convert_mano.main,
     }
 

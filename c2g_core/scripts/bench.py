@@ -1,0 +1,405 @@
+"""``c2g bench``: speed benchmarks of the hand layer, the pipeline, PAP, the penetration metric and training.
+
+Every item is timed as the median over repeats (after one warm-up call); every comparison is measured side by side
+in the same process and reported as a ratio, with a check that both sides give the same values. Without shipped
+weights the networks are randomly initialised with the ``cpu`` training preset's architecture (same cost as trained
+ones); ``--quick`` runs each item once on tiny inputs and tiny networks (a smoke test, not a measurement).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import platform
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import torch
+import trimesh
+import tyro
+
+from c2g_core.geometry import load_object
+from c2g_core.geometry.contact import compute_contact_map
+from c2g_core.hand import HandModel, default_hand
+from c2g_core.metrics import measure_penetration
+from c2g_core.networks import ContactCVAE, GraspNet
+from c2g_core.pipeline import GraspEngine
+from c2g_core.structs import GraspSample, HandParams
+from c2g_core.train.presets import CONTACT_MODELS, CONTACT_PRESETS, GRASP_MODELS, GRASP_PRESETS
+from c2g_core.train.trainer import Trainer
+
+log = logging.getLogger(__name__)
+
+ItemName = Literal["hand_layer", "slider_step", "generate", "pap_batched", "penetration", "training"]
+ALL_ITEMS: tuple[ItemName, ...] = ("hand_layer", "slider_step", "generate", "pap_batched", "penetration", "training")
+VIEWER_BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_viewer.py"
+PARENTS = [-1, 0, 1, 2, 0, 4, 5, 0, 7, 8, 0, 10, 11, 0, 13, 14]
+
+
+@dataclasses.dataclass(frozen=True)
+class BenchConfig:
+    """Speed benchmarks (issue 9's targets)."""
+
+    out: Path = Path("out/bench")
+    """Output folder for bench.json."""
+    quick: bool = False
+    """Run each item once on tiny inputs (smoke test; the numbers mean nothing)."""
+    checkpoint: Path | None = None
+    """Folder with trained weights (default: the shipped ones; random cpu-preset networks when absent)."""
+    object: str = "mug"
+    """Bundled object (or mesh file) for the pipeline items."""
+    repeats: int = 5
+    """Timed repeats of the fast items (slow ones use fewer; see bench.json)."""
+    items: tuple[ItemName, ...] = ALL_ITEMS
+    """Items to run."""
+    threads: int | None = None
+    """torch CPU threads (None: torch's default)."""
+    steps: int = 200
+    """PAP steps of the generate and pap_batched items (the paper: 200)."""
+    ks: tuple[int, ...] = (1, 4, 16, 64)
+    """Grasp counts K of the generate item."""
+    pap_grasps: int = 16
+    """Grasps of the pap_batched item."""
+
+
+def time_calls(fn: Callable[[], Any], repeats: int, warmup: int = 1) -> list[float]:
+    """Wall-clock seconds of ``repeats`` calls of ``fn`` after ``warmup`` untimed ones."""
+    for _ in range(warmup):
+        fn()
+    out = []
+    for _ in range(max(1, repeats)):
+        t = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t)
+    return out
+
+
+def _stats(times: list[float]) -> dict[str, float]:
+    return {"median_s": statistics.median(times), "min_s": min(times), "repeats": len(times)}
+
+
+def synthetic_mano(seed: int = 0, num_verts: int = 778) -> dict[str, np.ndarray]:
+    """Random MANO-layout arrays of the official shapes (778 vertices, 1538 faces, 16 joints), dense regressor."""
+    rng = np.random.default_rng(seed)
+    v = rng.normal(0, 0.03, (num_verts, 3))
+    w = rng.random((num_verts, 16)) ** 4
+    jr = np.zeros((16, num_verts))
+    for j in range(16):
+        jr[j, rng.choice(num_verts, 20, replace=False)] = 1 / 20
+    return {
+        "v_template": v, "f": rng.integers(0, num_verts, (1538, 3)).astype(np.int64),
+        "weights": w / w.sum(1, keepdims=True), "J_regressor": jr, "J": jr @ v,
+        "shapedirs": rng.normal(0, 1e-3, (num_verts, 3, 10)), "posedirs": rng.normal(0, 1e-3, (num_verts, 3, 135)),
+        "hands_components": np.linalg.qr(rng.normal(size=(45, 45)))[0], "hands_mean": rng.normal(0, 0.2, 45),
+        "kintree_table": np.array([[2**32 - 1 if p < 0 else p for p in PARENTS], list(range(16))], dtype=np.int64),
+    }  # fmt: skip
+
+
+# ---------------------------------------------------------------------------------------------- engine
+def build_engine(cfg: BenchConfig) -> tuple[Any, str]:
+    """The engine with shipped/given weights, else random networks (cpu preset; tiny ones for --quick)."""
+
+    if not cfg.quick:
+        try:
+            return GraspEngine.from_pretrained(cfg.checkpoint), f"trained weights ({cfg.checkpoint or 'shipped'})"
+        except FileNotFoundError:
+            pass
+    preset = "smoke" if cfg.quick else "cpu"
+    torch.manual_seed(0)
+    hand = default_hand()
+    engine = GraspEngine(hand, ContactCVAE(CONTACT_MODELS[preset]), GraspNet(GRASP_MODELS[preset], hand))
+    return engine, f"random-init networks of the '{preset}' training preset (no trained weights found)"
+
+
+# ---------------------------------------------------------------------------------------------- items
+def bench_hand_layer(cfg: BenchConfig, **_: Any) -> dict:
+    """Hand layer forward + backward at batch 256 vs smplx.MANO on the same synthetic MANO data."""
+
+    batch, reps = (8, 1) if cfg.quick else (256, cfg.repeats * 2)
+    d = synthetic_mano(0)
+    ours = HandModel(d, flat_hand_mean=True)
+    g = torch.Generator().manual_seed(0)
+    inputs = [0.5 * torch.randn(batch, n, generator=g) for n in (3, 45, 10)]
+    inputs.append(0.1 * torch.randn(batch, 3, generator=g))
+
+    def step(forward: Callable[..., torch.Tensor]) -> Callable[[], torch.Tensor]:
+        def run() -> torch.Tensor:
+            xs = [x.clone().requires_grad_(True) for x in inputs]
+            v = forward(*xs)
+            v.square().sum().backward()
+            return v.detach()
+
+        return run
+
+    ours_step = step(lambda go, hp, b, t: ours(go, hp, betas=b, transl=t).vertices)
+    out: dict[str, Any] = {"batch": batch, "ours": _stats(time_calls(ours_step, reps))}
+    hand = default_hand()
+    out["ours_default_hand"] = {"num_verts": hand.num_verts,
+                                **_stats(time_calls(step(lambda go, hp, b, t: hand(go, hp, transl=t).vertices), reps))}
+    try:
+        import smplx  # noqa: PLC0415  (optional dev dependency)
+    except ImportError:
+        out["note"] = "smplx is not installed (pip install smplx, a dev dependency): no comparison"
+        return out
+    with tempfile.TemporaryDirectory() as tmp:
+        ref = smplx.MANO(model_path=tmp, data_struct=smplx.utils.Struct(**d), use_pca=False, flat_hand_mean=True,
+                         batch_size=batch, is_rhand=True, dtype=torch.float32)  # fmt: skip
+    ref_step = step(lambda go, hp, b, t: ref(global_orient=go, hand_pose=hp, betas=b, transl=t).vertices)
+    # interleave the two sides so load changes hit both alike
+    t_ours, t_ref = [], []
+    for _ in range(reps):
+        t_ref += time_calls(ref_step, 1, warmup=0)
+        t_ours += time_calls(ours_step, 1, warmup=0)
+    diff = float((ours_step() - ref_step()).abs().max())
+    out.update(ours=_stats(t_ours), smplx=_stats(t_ref), ratio=statistics.median(t_ref) / statistics.median(t_ours),
+               max_abs_diff_m=diff, target="ratio >= 1.5 with identical outputs")  # fmt: skip
+    return out
+
+
+def run_viewer_bench(cfg: BenchConfig) -> dict:
+    """Run ``benchmarks/bench_viewer.py`` (event → scene updated, viser, no browser) in a subprocess; parse its
+    medians. A subprocess keeps viser out of this process (c2g_core never imports it)."""
+    if not VIEWER_BENCH.is_file():
+        return {"note": f"{VIEWER_BENCH} not found (source checkout only): scene update not measured"}
+    args = ["--engine", "tiny", "--repeats", "3", "--num-points", "256"] if cfg.quick else ["--engine", "auto"]
+    cmd = [sys.executable, str(VIEWER_BENCH), *args, "--object", cfg.object]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=VIEWER_BENCH.parents[1],
+                              check=False)  # fmt: skip
+    except subprocess.TimeoutExpired:
+        return {"note": "bench_viewer.py timed out"}
+    if proc.returncode != 0:
+        tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["no output"]
+        return {"note": f"bench_viewer.py failed ({proc.returncode}): {tail[0]}"}
+    lines = [ln for ln in proc.stdout.strip().splitlines() if ln and ln[0].isascii() and not ln.startswith("(viser)")]
+    out: dict[str, Any] = {"output": lines}
+    for key, pattern in (("cold", r"cold .*?median ([0-9.]+) ms"), ("warm", r"warm .*?median ([0-9.]+) ms")):
+        m = re.search(pattern, proc.stdout)
+        if m:
+            out[key] = {"median_s": float(m.group(1)) / 1e3}
+    return out
+
+
+def bench_slider_step(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
+    """Latent slider step: decode z → C′, GraspNet, hand forward (server side; scene update from the viewer bench)."""
+    z = engine.sample_latents(2, seed=0)
+    engine.decode_contact(obj, z[:1])  # per-object features cached, as in the viewer
+    alphas = iter(np.linspace(0, 1, 10_000))
+
+    def step() -> None:
+        zi = engine.interpolate(z[0], z[1], np.array([next(alphas)]))
+        engine.predict_grasp(obj, engine.decode_contact(obj, zi))
+
+    times = time_calls(step, 1 if cfg.quick else cfg.repeats * 4)
+    out: dict[str, Any] = {"core": _stats(times), "target": "event -> scene updated (viewer cold) <= 30 ms median"}
+    viewer = run_viewer_bench(cfg)
+    if "note" in viewer:
+        out["note"] = viewer.pop("note")
+    if viewer:
+        out["viewer"] = viewer  # its own engine: shipped weights, else untrained paper-size networks
+    return out
+
+
+def bench_generate(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
+    """``synthesize`` of K grasps with PAP (200 steps) from a warm engine; the cost per grasp as K grows."""
+    ks, steps = ((1, 2), 2) if cfg.quick else (cfg.ks, cfg.steps)
+    engine.synthesize(obj, 1, seed=0, mode="pap", steps=2)  # warm: object cache, lazy imports
+    out: dict[str, Any] = {"steps": steps, "target": "K = 16 <= 3 s median; per-grasp cost falls with K"}
+    for k in ks:
+        reps = 1 if cfg.quick or k >= 64 else 3
+        times = time_calls(lambda k=k: engine.synthesize(obj, k, seed=1, mode="pap", steps=steps), reps, warmup=0)
+        out[f"K={k}"] = {**_stats(times), "per_grasp_s": statistics.median(times) / k,
+                         "per_step_s": statistics.median(times) / max(1, steps)}
+    return out
+
+
+def bench_pap_batched(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
+    """PAP on 16 grasps batched vs the same 16 one after another with batch size 1 (the official code's way)."""
+    k, steps = (2, 2) if cfg.quick else (cfg.pap_grasps, cfg.steps)
+    contact = engine.decode_contact(obj, engine.sample_latents(k, seed=2))
+    pred = engine.predict_grasp(obj, contact)
+
+    def one(i: int) -> HandParams:
+        p = pred.params
+        sub = HandParams(p.global_orient[i : i + 1], p.hand_pose[i : i + 1], p.transl[i : i + 1])
+        return engine.refine(obj, contact[i : i + 1], sub, mode="pap", steps=steps, record=False).params
+
+    batched: list[HandParams] = []
+    serial: list[list[HandParams]] = []
+    t_b = time_calls(lambda: batched.append(engine.refine(obj, contact, pred.params, "pap", steps, False).params), 1)
+    t_s = time_calls(lambda: serial.append([one(i) for i in range(k)]), 1, warmup=0)
+    b, s = batched[-1], serial[-1]
+    diff = max(float((getattr(b, n) - torch.cat([getattr(x, n) for x in s])).abs().max())
+               for n in ("global_orient", "hand_pose", "transl"))  # fmt: skip
+    return {"grasps": k, "steps": steps, "batched": _stats(t_b), "serial": _stats(t_s),
+            "ratio": t_s[0] / t_b[0], "max_abs_param_diff": diff, "target": "ratio >= 8, same results"}  # fmt: skip
+
+
+def _penetrating_hands(engine: Any, obj: Any, k: int) -> np.ndarray:
+    """K default-pose hands whose vertex centroid sits 1 cm inside the surface at K surface points."""
+
+    rng = np.random.default_rng(0)
+    idx = rng.choice(len(obj.points), k, replace=False)
+    target = obj.points[idx] - 0.01 * obj.normals[idx]
+    orient = rng.normal(0, 1.0, (k, 3)).astype(np.float32)
+    zero = HandParams.from_numpy(orient, np.zeros((k, 45)), np.zeros((k, 3)))
+    centre = engine.hand_vertices(zero).mean(axis=1)
+    return engine.hand_vertices(HandParams.from_numpy(orient, np.zeros((k, 45)), target - centre))
+
+
+def bench_penetration(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
+    """Penetration volume + depth vs the straightforward trimesh computation (voxelize + contains + closest point)."""
+
+
+    k = 2 if cfg.quick else 16
+    verts = _penetrating_hands(engine, obj, k)
+    faces = engine.hand.faces.numpy()
+    obj_mesh = trimesh.Trimesh(obj.vertices, obj.faces, process=False)
+
+    def reference() -> tuple[np.ndarray, np.ndarray]:
+        points = obj_mesh.voxelized(0.005).points  # shell voxel centres, rebuilt per call as the peer code does
+        vol, depth = np.zeros(k), np.zeros(k)
+        for i in range(k):
+            hand_mesh = trimesh.Trimesh(verts[i], faces, process=False)
+            vol[i] = hand_mesh.contains(points).sum() * 0.5**3
+            inside = obj_mesh.contains(verts[i])
+            if inside.any():
+                _, dist, _ = trimesh.proximity.closest_point(obj_mesh, verts[i][inside])
+                depth[i] = dist.max() * 100.0
+        return vol, depth
+
+    results: dict[str, Any] = {}
+    t_ref, t_ours = [], []
+    reps = 1 if cfg.quick else cfg.repeats
+    measure_penetration(obj, verts, faces)  # voxelisation cached per object, as in an evaluation
+    for i in range(reps):  # the slow reference once, ours `reps` times, interleaved
+        if i == 0:
+            t_ref += time_calls(lambda: results.__setitem__("ref", reference()), 1, warmup=0)
+        t_ours += time_calls(lambda: results.__setitem__("ours", measure_penetration(obj, verts, faces)), 1, 0)
+    ref_vol, ref_depth = results["ref"]
+    pen = results["ours"]
+    return {
+        "grasps": k, "reference": _stats(t_ref), "ours": _stats(t_ours),
+        "ratio": statistics.median(t_ref) / statistics.median(t_ours),
+        "max_vol_diff_voxels": float(np.abs(pen.vol_cm3 - ref_vol).max() / 0.5**3),
+        "max_depth_diff_cm": float(np.abs(pen.depth_cm - ref_depth).max()),
+        "mean_vol_cm3": float(ref_vol.mean()), "mean_depth_cm": float(ref_depth.mean()),
+        "target": "ratio >= 5, volume within one voxel",
+    }  # fmt: skip
+
+
+def _train_batch(obj: Any, batch: int, num_points: int) -> Any:
+
+    hand = default_hand()
+    g = torch.Generator().manual_seed(0)
+    pts = torch.as_tensor(np.array(obj.points[:num_points]))[None].expand(batch, -1, -1).contiguous()
+    nrm = torch.as_tensor(np.array(obj.normals[:num_points]))[None].expand(batch, -1, -1).contiguous()
+    go, hp = 0.5 * torch.randn(batch, 3, generator=g), 0.2 * torch.randn(batch, 45, generator=g)
+    tr = 0.05 * torch.randn(batch, 3, generator=g)
+    with torch.no_grad():
+        hv = hand(go, hand.hand_pose_from_full(hp), transl=tr).vertices
+
+    with torch.no_grad():
+        contact = compute_contact_map(pts, hv)
+    return GraspSample(pts, nrm, contact, go, hp, tr, hv)
+
+
+def bench_training(cfg: BenchConfig, obj: Any, **_: Any) -> dict:
+    """Training throughput (samples/s) of ContactCVAE and GraspNet at batch 32 (cpu preset; GPU when present)."""
+
+    preset = "smoke" if cfg.quick else "cpu"
+    devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() and not cfg.quick else [])
+    out: dict[str, Any] = {"preset": preset}
+    with tempfile.TemporaryDirectory() as tmp:
+        for device in devices:
+            nets = (("ContactCVAE", CONTACT_PRESETS, ContactCVAE),
+                    ("GraspNet", GRASP_PRESETS, lambda c: GraspNet(c, default_hand())))  # fmt: skip
+            for name, presets, build in nets:
+                run_cfg = presets[preset][1]
+                tcfg = dataclasses.replace(run_cfg.trainer, device=device, batch_size=4 if cfg.quick else 32)
+                run_cfg = dataclasses.replace(run_cfg, trainer=tcfg, out=Path(tmp) / name)
+                torch.manual_seed(0)
+                trainer = Trainer(run_cfg, build(run_cfg.model), train_set=[])  # type: ignore[arg-type]
+                batch = _train_batch(obj, tcfg.batch_size, tcfg.num_points or len(obj.points))
+                reps = 1 if cfg.quick else 3
+
+                def step(trainer: Trainer = trainer, batch: Any = batch, device: str = device) -> None:
+                    trainer.train_step(batch)
+                    if device == "cuda":
+                        torch.cuda.synchronize()
+
+                times = time_calls(step, reps)
+                out[f"{name}/{device}"] = {**_stats(times), "batch": tcfg.batch_size, "num_points": tcfg.num_points,
+                                           "amp": tcfg.amp, "samples_per_s": tcfg.batch_size / statistics.median(times)}
+    return out
+
+
+ITEMS: dict[str, Callable[..., dict]] = {
+    "hand_layer": bench_hand_layer, "slider_step": bench_slider_step, "generate": bench_generate,
+    "pap_batched": bench_pap_batched, "penetration": bench_penetration, "training": bench_training,
+}  # fmt: skip
+
+
+def summary_lines(report: dict) -> list[str]:
+    """A plain-text table: item, median, ratio."""
+    lines = [f"{'item':<34}{'median':>12}{'ratio':>9}  note"]
+    for item, res in report["items"].items():
+        flat = [(k, v) for k, v in res.items()] + [(f"{k}/{k2}", v2) for k, v in res.items() if isinstance(v, dict)
+                                                      for k2, v2 in v.items()]  # fmt: skip
+        for key, val in flat:
+            if isinstance(val, dict) and "median_s" in val:
+                lines.append(f"{item + '/' + key:<34}{val['median_s'] * 1e3:>10.1f}ms{'':>9}")
+        if "ratio" in res:
+            lines.append(f"{item + ' (ratio)':<34}{'':>12}{res['ratio']:>8.2f}×  {res.get('target', '')}")
+        if "note" in res:
+            lines.append(f"{item:<34}{'':>21}  {res['note']}")
+    return lines
+
+
+def run_bench(cfg: BenchConfig) -> dict:
+    """Run the items and write bench.json; returns the report."""
+
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
+    t0 = time.perf_counter()
+    engine, weights = build_engine(cfg)
+    obj = load_object(cfg.object, num_points=256 if cfg.quick else 2048)
+    report: dict[str, Any] = {
+        "meta": {"quick": cfg.quick, "weights": weights, "object": obj.name, "torch": torch.__version__,
+                 "threads": torch.get_num_threads(), "machine": platform.processor() or platform.machine(),
+                 "note": "wall-clock medians on a shared machine; other processes' load affects them, ratios less so",
+                 "config": {"steps": cfg.steps, "ks": list(cfg.ks), "pap_grasps": cfg.pap_grasps,
+                            "repeats": cfg.repeats}},
+        "items": {},
+    }  # fmt: skip
+    for name in cfg.items:
+        t = time.perf_counter()
+        log.info("bench: %s", name)
+        report["items"][name] = ITEMS[name](cfg, engine=engine, obj=obj)
+        report["items"][name]["item_wall_s"] = time.perf_counter() - t
+    report["meta"]["total_wall_s"] = time.perf_counter() - t0
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    (cfg.out / "bench.json").write_text(json.dumps(report, indent=1))
+    return report
+
+
+def main(cfg: Annotated[BenchConfig, tyro.conf.arg(name="")]) -> None:
+    """Run the speed benchmarks (hand layer vs smplx, slider step, generate K = 1…64, PAP batched vs serial,
+    penetration vs trimesh, training throughput) and write DIR/bench.json; prints a table of medians and ratios."""
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    report = run_bench(cfg)
+    log.info("%s", "\n".join(summary_lines(report)))
+    log.info("wrote %s", cfg.out / "bench.json")
+
+
+if __name__ == "__main__":
+    tyro.cli(main)

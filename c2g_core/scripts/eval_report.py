@@ -1,0 +1,262 @@
+"""Reports of ``c2g eval``: table.md beside the paper's published numbers, the Fig. 4 scatter, the Fig. 5 t-SNE.
+
+The published numbers are those of the paper's Table 1 (ObMan and ContactPose test sets) and Table 2 (ablation on
+the ContactPose test set); "Var" there is the ± standard deviation of SD.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from c2g_core.data.grasp_store import write_npz_atomic
+
+if TYPE_CHECKING:
+    from c2g_core.scripts.evaluate import EvalConfig, EvalObject, RowGrasps
+
+log = logging.getLogger(__name__)
+
+_KEYS = ("dep_cm", "vol_cm3", "sd_mean_cm", "sd_std_cm", "cr_pct", "div_cm", "gsr_pct")
+
+
+def _row(*values: float | None) -> dict[str, float | None]:
+    return dict(zip(_KEYS, values))
+
+
+PAPER_TABLE1: dict[str, dict[str, dict[str, float | None]]] = {
+    "ObMan": {
+        "GrabNet": _row(0.61, 8.31, 1.78, 2.71, 98.25, 7.93, 27.60),
+        "GraspField": _row(0.56, 6.05, 2.07, 2.81, 89.40, None, None),
+        "GraspTTA": _row(0.45, 5.14, 1.62, 2.18, 99.05, 8.07, 47.88),
+        "Ours": _row(0.44, 3.94, 1.60, 2.28, 100.00, 10.14, 61.37),
+        "GT": _row(0.01, 1.70, 1.66, 2.44, 100.00, 7.86, 87.12),
+    },
+    "ContactPose": {
+        "GrabNet": _row(0.92, 16.74, 1.04, 1.60, 97.42, 5.92, 16.89),
+        "GraspTTA": _row(0.79, 6.01, 1.52, 1.41, 97.67, 7.32, 42.31),
+        "Ours": _row(0.36, 4.15, 1.40, 1.98, 98.85, 7.91, 58.97),
+        "GT": _row(0.51, 5.91, 1.06, 1.13, 99.65, 7.03, 41.78),
+    },
+}
+"""The paper's Table 1: dataset → method → metrics (None where the paper has '-')."""
+
+PAPER_TABLE2: dict[str, dict[str, float | None]] = {
+    "Param2Mesh": _row(1.02, 17.18, 1.14, 1.80, 88.81, 6.31, 21.19),
+    "Ours w/o PAP": _row(0.60, 7.31, 1.08, 1.18, 98.85, 7.40, 35.71),
+    "Ours global opt": _row(0.58, 6.67, 1.58, 1.79, 96.23, 7.56, 39.27),
+    "Ours": _row(0.36, 4.15, 1.40, 1.98, 98.85, 7.91, 58.97),
+    "Ours w/o PAP (GT)": _row(0.56, 6.73, 0.98, 0.97, 100.00, 6.79, 39.94),
+    "Ours (GT)": _row(0.40, 3.98, 1.06, 1.13, 99.65, 7.03, 65.37),
+}
+"""The paper's Table 2 (self comparison on the ContactPose test set)."""
+
+ROW_ORDER = ("Param2Mesh", "Ours w/o PAP", "Ours global opt", "Ours", "Ours w/o PAP (GT)", "Ours (GT)", "GT")
+
+_HEADER = ("| Methods | Source | Dep (cm) ↓ | Vol (cm³) ↓ | SD Mean (cm) ↓ | SD Var (cm) ↓ | CR (%) ↑ | Div (cm) ↑ "
+           "| GSR (%) ↑ | Vol filled (cm³) | grasps |")  # fmt: skip
+_RULE = "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+
+
+def _fmt(v: float | None, key: str = "") -> str:
+    if v is None:
+        return "–"
+    return f"±{v:.2f}" if key == "sd_std_cm" else f"{v:.2f}"
+
+
+def _cells(values: dict[str, Any] | None) -> list[str]:
+    if values is None:
+        return ["–"] * len(_KEYS)
+    return [_fmt(values.get(k), k) for k in _KEYS]
+
+
+def format_rows(rows: dict[str, dict[str, float]]) -> str:
+    """A plain-text table of our rows (for the terminal)."""
+    head = f"{'row':<20}" + "".join(f"{k:>12}" for k in (*_KEYS, "num_grasps"))
+    lines = [head]
+    for name in ROW_ORDER:
+        if name in rows:
+            r = rows[name]
+            lines.append(f"{name:<20}" + "".join(f"{r[k]:>12.2f}" for k in _KEYS) + f"{r['num_grasps']:>12d}")
+    return "\n".join(lines)
+
+
+def write_table(path: Path, results: dict) -> None:
+    """Write table.md: our rows in the paper's Table 2 layout with the published numbers beside them."""
+    rows, cfg, meta = results["rows"], results["config"], results["meta"]
+    n_obj = len(meta["objects"])
+    n_gt = sum(1 for o in meta["objects"] if o["num_gt"])
+    sim = cfg["sim"]
+    sd_setting = f"{sim['steps']} × 1/{round(1 / sim['dt'])} s, gravity {tuple(sim['gravity_dir'])} of the object frame"
+    if cfg["strict"] or sim["strict"]:
+        sd_setting = "strict: 1 s of gravity along each of ±x, ±y, ±z, worst case"
+    lines = [
+        "# c2g evaluation",
+        "",
+        f"Objects: {n_obj} from `{' '.join(cfg['objects'])}` ({n_gt} with GT grasps); K = {cfg['grasps_per_object']} "
+        f"grasps per object and row; seed {cfg['seed']}; refinement {cfg['steps']} steps; {cfg['num_points']} points; "
+        f"weights: {meta['checkpoint']}; hand: {meta['hand']}.",
+        "",
+        f"Metrics as the peer code computes them: depth = max over hand vertices inside the object of the distance "
+        f"to its surface; Vol = object shell voxels ({cfg['penetration']['pitch'] * 100:g} cm) inside the closed hand "
+        f"(the filled-voxel variant in its own column); SD = pybullet displacement of the object held by the static "
+        f"hand ({sd_setting}); CR = a vertex inside or within 5 mm; GSR = Vol < 5 cm³ and SD < 2 cm; Div = "
+        f"{meta['diversity']}. Var is the ± standard deviation of SD.",
+        "",
+        "## Ablation (the paper's Table 2 layout)",
+        "",
+        "The paper's rows are on the ContactPose test set (Table 2) and, for Ours and GT, ObMan (Table 1); they are "
+        "shown for reference only: the object sets differ.",
+        "",
+        _HEADER,
+        _RULE,
+    ]
+    for name in ROW_ORDER:
+        ours = rows.get(name)
+        extra = ["–", "–"] if ours is None else [_fmt(ours.get("vol_filled_cm3")), str(ours["num_grasps"])]
+        lines.append(f"| {name} | c2g, this run | " + " | ".join(_cells(ours) + extra) + " |")
+        cp = PAPER_TABLE2.get(name) or PAPER_TABLE1["ContactPose"].get(name)
+        tab = "Tab. 2" if name in PAPER_TABLE2 else "Tab. 1"
+        if cp is not None:
+            lines.append(f"| | paper, ContactPose ({tab}) | " + " | ".join(_cells(cp) + ["–", "–"]) + " |")
+        ob = PAPER_TABLE1["ObMan"].get(name)
+        if ob is not None:
+            lines.append("| | paper, ObMan (Tab. 1) | " + " | ".join(_cells(ob) + ["–", "–"]) + " |")
+    lines += ["", "## The paper's Table 1 (comparison with the state of the art, for reference)", "",
+              "| Dataset | Methods | Dep | Vol | SD Mean | SD Var | CR | Div | GSR |",
+              "|---|---|---:|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
+    for dataset, methods in PAPER_TABLE1.items():
+        for method, values in methods.items():
+            lines.append(f"| {dataset} | {method} | " + " | ".join(_cells(values)) + " |")
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _plt():
+    import matplotlib  # noqa: PLC0415  (heavy; only when plotting)
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    return plt
+
+
+def plot_scatter(path: Path, results: dict) -> None:
+    """Ptr-Vol vs SD, one point per grasp, one panel per row, the success box in green (paper Fig. 4)."""
+    from matplotlib.patches import Rectangle  # noqa: PLC0415
+
+    plt = _plt()
+    names = [n for n in ROW_ORDER if n in results["rows"]]
+    cols = min(4, max(1, len(names)))
+    nrows = (len(names) + cols - 1) // cols
+    fig, axes = plt.subplots(nrows, cols, figsize=(3.6 * cols, 3.2 * nrows), squeeze=False, sharex=True, sharey=True)
+    vol_all = np.array([g["vol_cm3"] for g in results["grasps"]] or [0.0])
+    sd_all = np.array([g["sd_cm"] for g in results["grasps"]] or [0.0])
+    xmax = max(10.0, float(np.percentile(vol_all, 98)) * 1.1)
+    ymax = max(4.0, float(np.percentile(sd_all, 98)) * 1.1)
+    for ax, name in zip(axes.flat, names):
+        rec = [g for g in results["grasps"] if g["row"] == name]
+        vol = np.array([g["vol_cm3"] for g in rec])
+        sd = np.array([g["sd_cm"] for g in rec])
+        ok = np.array([g["success"] for g in rec], dtype=bool)
+        ax.add_patch(Rectangle((0, 0), 5.0, 2.0, fill=False, edgecolor="green", linewidth=1.5))
+        ax.scatter(np.minimum(vol[~ok], xmax), np.minimum(sd[~ok], ymax), s=8, c="tab:red", alpha=0.6)
+        ax.scatter(vol[ok], sd[ok], s=8, c="tab:green", alpha=0.7)
+        ax.set_title(f"{name} (GSR {results['rows'][name]['gsr_pct']:.1f} %)", fontsize=9)
+        ax.set_xlim(0, xmax)
+        ax.set_ylim(0, ymax)
+        ax.grid(alpha=0.3)
+    for ax in axes.flat[len(names):]:
+        ax.axis("off")
+    for ax in axes[-1]:
+        ax.set_xlabel("Ptr-Vol (cm³)")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("SD (cm)")
+    fig.suptitle("Penetration volume vs simulation displacement (green box: success; values clipped at the edges)",
+                 fontsize=10)  # fmt: skip
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def embed_2d(x: np.ndarray, seed: int) -> tuple[np.ndarray, str]:
+    """2-D embedding of the rows of ``x``: t-SNE (scikit-learn) where possible, else PCA; returns (Y, method)."""
+    x = np.asarray(x, dtype=np.float64)
+    if len(x) >= 5:
+        try:
+            from sklearn.manifold import TSNE  # noqa: PLC0415  (optional: scikit-learn)
+
+            perplexity = float(min(30.0, max(2.0, (len(x) - 1) / 3.0)))
+            method = "exact" if len(x) <= 2000 else "barnes_hut"  # exact is faster and steadier for small sets
+            tsne = TSNE(n_components=2, perplexity=perplexity, init="pca", random_state=seed, method=method)
+            y = tsne.fit_transform(x)
+            return np.asarray(y), "t-SNE"
+        except ImportError:
+            log.warning("scikit-learn is not installed: tsne_pose.png falls back to PCA")
+    centred = x - x.mean(axis=0)
+    if len(x) < 2:
+        return np.zeros((len(x), 2)), "PCA"
+    _, _, vt = np.linalg.svd(centred, full_matrices=False)
+    y = centred @ vt[:2].T
+    return np.pad(y, ((0, 0), (0, 2 - y.shape[1]))), "PCA"
+
+
+def plot_tsne(path: Path, groups: list[RowGrasps], objects: list[EvalObject], results: dict, cfg: EvalConfig) -> None:
+    """t-SNE of the 48-D pose parameters θ (global orientation + articulation, axis-angle) of GT and generated
+    grasps, one panel per object (paper Fig. 5): GT (all its grasps), Ours and, if run, Param2Mesh."""
+    plt = _plt()
+    ok = {(g["row"], g["object"], g["index"]): g["success"] for g in results["grasps"]}
+    ranked = sorted(objects, key=lambda o: -(0 if o.gt is None else len(o.gt["transl"])))[: max(1, cfg.tsne_objects)]
+    fig, axes = plt.subplots(1, len(ranked), figsize=(4.2 * len(ranked), 4.0), squeeze=False)
+    colours = {"GT": "black", "Ours": "tab:orange", "Param2Mesh": "tab:blue"}
+    rng = np.random.default_rng(cfg.seed)
+    for ax, obj in zip(axes[0], ranked):
+        sets: dict[str, np.ndarray] = {}
+        if obj.gt is not None:
+            theta = np.concatenate([obj.gt["global_orient"], obj.gt["hand_pose"]], axis=1)
+            if len(theta) > cfg.tsne_max_per_set:
+                theta = theta[np.sort(rng.choice(len(theta), cfg.tsne_max_per_set, replace=False))]
+            sets["GT"] = theta
+        for g in groups:
+            if g.object != obj.name or g.row not in ("Ours", "Param2Mesh"):
+                continue
+            theta = np.concatenate([g.params["global_orient"], g.params["hand_pose"]], axis=1)
+            good = np.array([ok[(g.row, g.object, i)] for i in range(len(theta))], dtype=bool)
+            if cfg.tsne_successful_only and good.sum() >= 3:
+                theta = theta[good]
+            sets[g.row] = theta[: cfg.tsne_max_per_set]
+        if not sets:
+            ax.axis("off")
+            continue
+        stacked = np.concatenate(list(sets.values()))
+        y, method = embed_2d(stacked, cfg.seed)
+        start = 0
+        for name, theta in sets.items():
+            part = y[start : start + len(theta)]
+            start += len(theta)
+            ax.scatter(part[:, 0], part[:, 1], s=10, c=colours[name], alpha=0.7, label=f"{name} ({len(theta)})")
+        note = "" if obj.gt is not None else " (no GT grasps)"
+        ax.set_title(f"{obj.name}{note}: {method}", fontsize=9)
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax.legend(fontsize=8)
+    fig.suptitle("Pose parameters θ of GT and generated grasps" +
+                 (" (generated: successful ones where ≥ 3)" if cfg.tsne_successful_only else ""), fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def write_poses(path: Path, groups: list[RowGrasps]) -> None:
+    """poses.npz: the evaluated hand parameters (row, object, index, global_orient, hand_pose, transl)."""
+    if not groups:
+        return
+    arrays = {
+        "row": np.concatenate([np.full(len(g.verts), g.row, dtype="<U32") for g in groups]),
+        "object": np.concatenate([np.full(len(g.verts), g.object, dtype="<U96") for g in groups]),
+        "index": np.concatenate([np.arange(len(g.verts)) for g in groups]).astype(np.int64),
+        **{k: np.concatenate([g.params[k] for g in groups]).astype(np.float32)
+           for k in ("global_orient", "hand_pose", "transl")},
+    }  # fmt: skip
+    write_npz_atomic(path, arrays)

@@ -1,0 +1,182 @@
+"""`c2g eval` end to end on two bundled objects with tiny untrained checkpoints (one with GT grasps)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from c2g_core.data.catalog import read_catalog
+from c2g_core.data.grasp_store import GRASP_COLUMNS, shard_path, write_npz_atomic
+from c2g_core.geometry import load_object
+from c2g_core.hand import default_hand
+from c2g_core.networks import Param2Mesh
+from c2g_core.networks.param2mesh import Param2MeshConfig
+from c2g_core.scripts.eval_report import PAPER_TABLE1, PAPER_TABLE2, embed_2d
+from c2g_core.scripts.evaluate import (
+    ALL_ROWS,
+    DEFAULT_CATALOG,
+    METRIC_KEYS,
+    ROW_NAMES,
+    EvalConfig,
+    resolve_objects,
+    run_eval,
+)
+from c2g_core.train.checkpoint import save_checkpoint
+from tests.core.scripts.test_generate import write_tiny_checkpoints
+from tests.core.test_pipeline import tiny_encoder
+
+pytest.importorskip("pybullet")
+
+
+def write_tiny_param2mesh(directory) -> None:
+    torch.manual_seed(1)
+    cfg = Param2MeshConfig(latent_dim=8, object_encoder=tiny_encoder(3), hidden=16)
+    save_checkpoint(directory / "param2mesh.safetensors", Param2Mesh(cfg, default_hand()).eval(),
+                    {"model": dataclasses.asdict(cfg)})  # fmt: skip
+
+
+def write_export_dir(root) -> None:
+    """Two objects in the `c2g data export` layout; the mug has three GT grasps (file frame, metres)."""
+    hand = default_hand()
+    for name, gt in (("mug", True), ("sphere", False)):
+        obj = load_object(name)
+        folder = root / name
+        folder.mkdir(parents=True)
+        # write the object off-centre, so the loader's re-centring of the GT grasps is exercised
+        offset = np.array([0.01, -0.02, 0.03])
+        trimesh.Trimesh(obj.vertices + offset, obj.faces, process=False).export(folder / "object.obj")
+        if not gt:
+            continue
+        g = torch.Generator().manual_seed(3)
+        orient = 0.5 * torch.randn(3, 3, generator=g)
+        pose = 0.2 * torch.randn(3, 45, generator=g)
+        with torch.no_grad():
+            wrist = hand(orient, hand.hand_pose_from_full(pose)).vertices.mean(dim=1)
+        # put the hand's centre just outside the mug's side
+        transl = torch.tensor([[0.0, 0.0, 0.0]]) - wrist + torch.tensor([[0.06, 0.0, 0.0]]) + torch.as_tensor(offset)
+        with torch.no_grad():
+            verts = hand(orient, hand.hand_pose_from_full(pose), transl=transl.float()).vertices
+        np.savez(folder / "grasps.npz", hand_verts=verts.numpy(), hand_faces=hand.faces.numpy(),
+                 global_orient=orient.numpy(), hand_pose=pose.numpy(), transl=transl.float().numpy())  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory):
+    root = tmp_path_factory.mktemp("eval")
+    ckpt = root / "ckpt"
+    ckpt.mkdir()
+    write_tiny_checkpoints(ckpt)
+    write_tiny_param2mesh(ckpt)
+    objects = root / "objects"
+    objects.mkdir()
+    write_export_dir(objects)
+    cfg = EvalConfig(objects=(str(objects),), grasps_per_object=2, checkpoint=ckpt, steps=3, num_points=256,
+                     workers=1, progress=False, out=root / "run1", seed=5, sdf_resolution=24)  # fmt: skip
+    return root, cfg, run_eval(cfg)
+
+
+def test_outputs_and_schema(setup) -> None:
+    _, cfg, results = setup
+    for name in ("results.json", "table.md", "scatter_vol_sd.png", "tsne_pose.png", "poses.npz"):
+        assert (cfg.out / name).is_file() and (cfg.out / name).stat().st_size > 0
+    on_disk = json.loads((cfg.out / "results.json").read_text())
+    assert set(on_disk) >= {"rows", "grasps", "config"}
+    assert set(on_disk["rows"]) == set(ROW_NAMES.values())  # every row: the mug has GT, Param2Mesh weights exist
+    for name, row in on_disk["rows"].items():
+        assert set(METRIC_KEYS) <= set(row)
+        assert all(np.isfinite(row[k]) for k in METRIC_KEYS)
+        assert 0 <= row["cr_pct"] <= 100 and 0 <= row["gsr_pct"] <= 100 and row["sd_std_cm"] >= 0
+        # GT rows only on the mug (3 GT grasps, K = 2), generated rows on both objects
+        assert row["num_grasps"] == (2 if "GT" in name else 4)
+    assert len(on_disk["grasps"]) == sum(r["num_grasps"] for r in on_disk["rows"].values())
+    g = on_disk["grasps"][0]
+    fields = {"row", "object", "index", "depth_cm", "vol_cm3", "vol_filled_cm3", "sd_cm", "in_contact", "success"}
+    assert fields <= set(g)
+    for r in on_disk["grasps"]:
+        assert r["success"] == (r["vol_cm3"] < 5.0 and r["sd_cm"] < 2.0)
+        assert r["vol_filled_cm3"] >= r["vol_cm3"] - 1e-9
+    assert on_disk["config"]["grasps_per_object"] == 2 and on_disk["config"]["seed"] == 5
+    poses = np.load(cfg.out / "poses.npz")
+    assert poses["hand_pose"].shape == (len(on_disk["grasps"]), 45)
+
+
+def test_gt_rows_use_the_gt_hands(setup) -> None:
+    _, cfg, results = setup
+    objects = {o.name: o for o in resolve_objects(cfg)}
+    assert objects["mug"].gt is not None and objects["sphere"].gt is None
+    # the GT translation was moved into the (re-centred) object frame: the posed GT hand matches the file's
+    mug = objects["mug"]
+    hand = default_hand()
+    raw = np.load(cfg.objects[0] + "/mug/grasps.npz")
+    with torch.no_grad():
+        pose = hand.hand_pose_from_full(torch.as_tensor(mug.gt["hand_pose"]))
+        orient, transl = torch.as_tensor(mug.gt["global_orient"]), torch.as_tensor(mug.gt["transl"])
+        v = hand(orient, pose, transl=transl).vertices.numpy()
+    np.testing.assert_allclose(v + mug.mesh.T_file_obj[:3, 3], raw["hand_verts"], atol=1e-5)
+    gt = [r for r in results["grasps"] if r["row"] == "GT"]
+    assert {r["object"] for r in gt} == {"mug"}
+
+
+def test_table_lists_rows_and_paper_numbers(setup) -> None:
+    _, cfg, _ = setup
+    text = (cfg.out / "table.md").read_text()
+    for name in ROW_NAMES.values():
+        assert f"| {name} | c2g, this run |" in text
+    assert "paper, ContactPose (Tab. 2)" in text and "paper, ObMan (Tab. 1)" in text
+    for values in [*PAPER_TABLE2.values(), *PAPER_TABLE1["ObMan"].values(), *PAPER_TABLE1["ContactPose"].values()]:
+        assert f"{values['gsr_pct']:.2f}" in text if values["gsr_pct"] is not None else True
+        assert f"{values['vol_cm3']:.2f}" in text
+    assert "61.37" in text and "58.97" in text and "65.37" in text  # Ours ObMan, Ours CP, Ours (GT) CP
+
+
+def test_rerun_is_deterministic_and_parallel_matches(setup) -> None:
+    root, cfg, results = setup
+    # a fresh engine, a subset of the rows and two spawned simulation workers: the same numbers
+    again = run_eval(dataclasses.replace(cfg, out=root / "run2", workers=2, rows=("param2mesh", "pap", "pap-gt")))
+    names = {"Param2Mesh", "Ours", "Ours (GT)"}
+    assert set(again["rows"]) == names
+    assert again["rows"] == {n: r for n, r in results["rows"].items() if n in names}
+    assert again["grasps"] == [r for r in results["grasps"] if r["row"] in names]
+
+
+def test_rows_subset_and_files_source(setup, tmp_path) -> None:
+    root, cfg, _ = setup
+    sub = dataclasses.replace(cfg, objects=("sphere",), rows=("wo-pap", "gt"), out=tmp_path / "sub")
+    res = run_eval(sub)
+    assert set(res["rows"]) == {"Ours w/o PAP"}  # no GT grasps for a bare file
+    assert set(ALL_ROWS) == set(ROW_NAMES)
+
+
+def test_embedding_falls_back_for_tiny_sets() -> None:
+    y, method = embed_2d(np.random.default_rng(0).normal(size=(3, 48)), seed=0)
+    assert y.shape == (3, 2) and method == "PCA"
+    y, method = embed_2d(np.random.default_rng(0).normal(size=(12, 48)), seed=0)
+    assert y.shape == (12, 2)
+
+
+def test_cli_help() -> None:
+    out = subprocess.run([sys.executable, "-m", "c2g_core.scripts.evaluate", "--help"], capture_output=True, text=True,
+                         check=True).stdout  # fmt: skip
+    assert "--grasps-per-object" in out and "--objects" in out and "--strict" in out
+
+
+def test_split_objects_take_gt_from_shards(tmp_path) -> None:
+    first = read_catalog(DEFAULT_CATALOG)["test"][0].object_id
+    rng = np.random.default_rng(0)
+    cols = {"object_id": np.array([first, first, "not_in_the_split"]), "object_scale": np.ones(3, np.float32),
+            "global_orient": rng.normal(size=(3, 3)).astype(np.float32),
+            "hand_pose": rng.normal(size=(3, 45)).astype(np.float32),
+            "transl": rng.normal(size=(3, 3)).astype(np.float32)}  # fmt: skip
+    full = {k: np.zeros((3, *shape), dtype=dtype) for k, (dtype, shape) in GRASP_COLUMNS.items()}
+    write_npz_atomic(shard_path(tmp_path, "test", 0, 1), {**full, **cols})
+    objs = resolve_objects(EvalConfig(objects=("test",), grasps_root=tmp_path, limit_objects=2, num_points=64))
+    assert [o.name for o in objs][0] == first and len(objs) == 2
+    assert objs[0].gt is not None and len(objs[0].gt["transl"]) == 2 and objs[1].gt is None
+    np.testing.assert_allclose(objs[0].gt["hand_pose"], cols["hand_pose"][:2])
