@@ -1,4 +1,4 @@
-"""Dataset side of c2g: objects, catalog and (later) grasp synthesis."""
+"""Dataset side of c2g: objects, catalog, grasp synthesis, the C2G-Synth Dataset and the ObMan/ContactPose readers."""
 
 from .catalog import CatalogConfig as CatalogConfig
 from .catalog import CatalogEntry as CatalogEntry
@@ -7,6 +7,15 @@ from .catalog import build_catalog_entries as build_catalog_entries
 from .catalog import read_catalog as read_catalog
 from .catalog import read_catalog_entries as read_catalog_entries
 from .catalog import write_catalog as write_catalog
+from .contactpose import ContactPoseDataset as ContactPoseDataset
+from .contactpose import fit_sigmoid as fit_sigmoid
+from .contactpose import list_contactpose_grasps as list_contactpose_grasps
+from .contactpose import read_contactpose_sample as read_contactpose_sample
+from .datasets import C2GSynthDataset as C2GSynthDataset
+from .datasets import collate_grasp_samples as collate_grasp_samples
+from .formats import DatasetFormatError as DatasetFormatError
+from .formats import DatasetNotFoundError as DatasetNotFoundError
+from .formats import HandFitError as HandFitError
 from .objects import PYBULLET_NAMED as PYBULLET_NAMED
 from .objects import ObjectMeshError as ObjectMeshError
 from .objects import ObjectRecipe as ObjectRecipe
@@ -14,6 +23,9 @@ from .objects import blob_recipe as blob_recipe
 from .objects import make_object_mesh as make_object_mesh
 from .objects import named_recipe as named_recipe
 from .objects import procedural_recipe as procedural_recipe
+from .obman import ObManDataset as ObManDataset
+from .obman import UnsafeDatasetPickleError as UnsafeDatasetPickleError
+from .obman import read_obman_sample as read_obman_sample
 from .procedural import EXTRA_CATEGORIES as EXTRA_CATEGORIES
 from .procedural import OBMAN_CATEGORIES as OBMAN_CATEGORIES
 from .procedural import PROCEDURAL_CATEGORIES as PROCEDURAL_CATEGORIES

@@ -48,7 +48,9 @@ class EnergyTerms(NamedTuple):
     prior: Tensor
 
 
-def sdf_normals(sdf: SdfGrid, points: Float[Tensor, "*batch 3"], step: float | None = None) -> Float[Tensor, "*batch 3"]:
+def sdf_normals(
+    sdf: SdfGrid, points: Float[Tensor, "*batch 3"], step: float | None = None
+) -> Float[Tensor, "*batch 3"]:
     """Outward unit normals from the SDF gradient by central differences (differentiable w.r.t. the points).
 
     Args:
@@ -131,7 +133,7 @@ def prior_energy(
 
 
 def total_energy(terms: EnergyTerms, w: EnergyWeights) -> Float[Tensor, " batch"]:
-    """E = E_fc + w_dis E_dis + w_pen E_pen + w_inside E_inside + w_spen E_spen + w_joints E_joints + w_prior E_prior."""
+    """Weighted sum per hand: E_fc + Σ_t w_t E_t over dis, pen, inside, spen, joints and prior."""
     return (
         terms.fc + w.dis * terms.dis + w.pen * terms.pen + w.inside * terms.inside
         + w.spen * terms.spen + w.joints * terms.joints + w.prior * terms.prior

@@ -75,6 +75,13 @@ class InitConfig:
     """Share of the batch given to each template (same order as ``templates``)."""
     candidates_per_hand: int = 50
     """Hull samples per hand before farthest-point sampling."""
+    wrap_fraction: float = 0.7
+    """Share of hands rolled so the fingers wrap around the object's long axis (the rest get a uniform roll)."""
+    wrap_roll_jitter_deg: float = 25.0
+    """Std of the roll jitter of the wrapping hands, degrees."""
+    min_normal_z: float = -0.5
+    """Hull samples whose outward normal has a z component below this are not used as approach points: a hand
+    under the object ends up as a cradle, which the physics filter rejects anyway (-1 keeps every direction)."""
 
 
 class InitState(NamedTuple):
@@ -171,8 +178,12 @@ def initial_hands(
     seed = int(rng.integers(2**31 - 1))
     samples = sample_surface_points(np.asarray(hull.vertices), np.asarray(hull.faces),
                                     batch * cfg.candidates_per_hand, seed=seed)
-    pick = _farthest_points(samples.points, batch, rng)
-    pts, normals = samples.points[pick], samples.normals[pick]
+    allowed = samples.normals[:, 2] >= cfg.min_normal_z
+    if allowed.sum() < batch:  # a degenerate hull: fall back to every direction
+        allowed[:] = True
+    cand_pts, cand_normals = samples.points[allowed], samples.normals[allowed]
+    pick = _farthest_points(cand_pts, batch, rng)
+    pts, normals = cand_pts[pick], cand_normals[pick]
     weights = np.asarray(cfg.template_weights[: len(cfg.templates)], dtype=np.float64)
     counts = np.floor(weights / weights.sum() * batch).astype(int)
     counts[0] += batch - counts.sum()
@@ -180,11 +191,22 @@ def initial_hands(
     template_ids = template_ids[rng.permutation(batch)]
     rots, trans, angles = [], [], []
     lim = hand.joint_limits.double().numpy()
+    verts = np.asarray(mesh.vertices, dtype=np.float64)
+    _, _, vt = np.linalg.svd(verts - verts.mean(axis=0), full_matrices=False)
+    long_axis = vt[0]
     for b in range(batch):
         inward = -normals[b] + rng.normal(0.0, cfg.normal_jitter, 3)
         inward /= np.linalg.norm(inward)
         r_align = _rotation_aligning(frame.palmar, inward)
-        r = _axis_rotation(inward, float(rng.uniform(0, 2 * np.pi))) @ r_align
+        roll = float(rng.uniform(0, 2 * np.pi))
+        across = np.cross(long_axis, inward)
+        if rng.random() < cfg.wrap_fraction and np.linalg.norm(across) > 0.3:
+            # Roll the distal axis onto ±(long axis × palm normal): the fingers curl around the long axis.
+            target = across / np.linalg.norm(across) * (1.0 if rng.random() < 0.5 else -1.0)
+            d = r_align @ frame.distal
+            roll = float(np.arctan2(np.cross(d, target) @ inward, d @ target))
+            roll += float(np.deg2rad(cfg.wrap_roll_jitter_deg) * rng.normal())
+        r = _axis_rotation(inward, roll) @ r_align
         dist = float(rng.uniform(cfg.distance_min, cfg.distance_max))
         target = pts[b] - inward * dist  # palm centre outside the hull
         # Posed point: R (x - J0) + J0 + t, so t places the palm centre at the target.

@@ -25,9 +25,11 @@ from torch import Tensor
 from c2g_core.data import energies as en
 from c2g_core.data.grasp_init import TEMPLATE_NAMES, InitConfig, angles_to_pose, initial_hands, template_angles
 from c2g_core.geometry.normals import vertex_normals
+from c2g_core.geometry.rotations import axis_angle_to_matrix
 from c2g_core.geometry.sampling import sample_surface_points
 from c2g_core.geometry.sdf import SdfGrid, build_sdf_grid
 from c2g_core.hand.anatomy import palm_axes
+from c2g_core.hand.lbs import forward_kinematics
 from c2g_core.hand.model import HandModel
 from c2g_core.hand.topology import FINGER_PARTS, INDEX, MIDDLE, PALM, PART_JOINTS, RING, THUMB
 
@@ -39,8 +41,8 @@ GRASP_TYPES: tuple[str, ...] = ("power", "pinch", "tripod", "precision", "side",
 class OptimConfig:
     """Annealed gradient optimisation of the grasp energy."""
 
-    iterations: int = 2000
-    """Optimisation steps per batch."""
+    iterations: int = 800
+    """Optimisation steps per batch (``c2g data synth`` sets it from ``--iterations``)."""
     step_size: float = 0.005
     """Initial step of the normalised gradient update (metres for translation, radians for angles)."""
     step_final_ratio: float = 0.05
@@ -57,9 +59,9 @@ class OptimConfig:
     """Contact vertices per hand (the first on the thumb pad)."""
     torque_length: float = 0.05
     """Length that makes the force-closure torque term dimensionless, metres."""
-    inside_points: int = 128
+    inside_points: int = 96
     """Object surface points of the object-inside-hand term."""
-    inside_vertex_stride: int = 3
+    inside_vertex_stride: int = 4
     """Every n-th hand vertex is used by the object-inside-hand term."""
     spen_margin: float = 0.016
     """Keypoints of different fingers closer than this are penalised, metres."""
@@ -89,6 +91,10 @@ class CloseConfig:
     """Fine steps continue until a finger is this deep inside the surface (then the last one is reverted)."""
     open_step: float = 0.03
     """Opening increment for fingers that start deeper than ``max_penetration``, radians."""
+    thumb_twist_ratio: float = 0.5
+    """CMC twist increment of the closing thumb per unit bend increment."""
+    thumb_spread_ratio: float = 0.5
+    """CMC palmar spread increment (negative spread) of the closing thumb per unit bend increment."""
     touch_dist: float = 0.002
     """A part touches the object when a vertex is within this distance (grasp-type labels), metres."""
 
@@ -177,12 +183,51 @@ def object_sdf(mesh: trimesh.Trimesh, cfg: OptimConfig) -> SdfGrid:
     return build_sdf_grid((np.asarray(mesh.vertices), np.asarray(mesh.faces)), resolution=res, padding=0.03)
 
 
+class _PosedHand(NamedTuple):
+    vertices: Tensor  # (B, V, 3)
+    keypoints: Tensor  # (B, 21, 3)
+    sub_normals: Tensor  # (B, S, 3) skinned rest normals of the subsampled vertices (no gradient)
+
+
+class _FastSkinning:
+    """Mean-shape skinning of a :class:`HandModel` as one matmul (equal to ``hand(...)`` for ``betas=0``)."""
+
+    def __init__(self, hand: HandModel, sub: Tensor):
+        self.hand = hand
+        self.joints = hand.j_regressor @ hand.v_template  # (16, 3)
+        self.sub = sub
+        z = torch.zeros(1, 3)
+        rest = hand(z, torch.zeros(1, 45), transl=z)
+        self.rest_normals = vertex_normals(rest.vertices, hand.faces)[0, sub]  # (S, 3)
+
+    def __call__(self, orient: Tensor, pose: Tensor, transl: Tensor) -> _PosedHand:
+        h = self.hand
+        b = orient.shape[0]
+        rot = axis_angle_to_matrix(torch.cat([orient, pose], dim=1).reshape(b, 16, 3))  # (B, 16, 3, 3)
+        v_posed = h.v_template[None]
+        if h.has_pose_blendshapes:
+            eye = torch.eye(3, dtype=rot.dtype)
+            v_posed = v_posed + ((rot[:, 1:] - eye).reshape(b, -1) @ h.posedirs).reshape(b, -1, 3)
+        g = forward_kinematics(rot, self.joints[None].expand(b, -1, -1), h.parents)  # (B, 16, 4, 4)
+        r = g[..., :3, :3]
+        t = g[..., :3, 3] - (r @ self.joints[..., None])[..., 0]
+        blend = h.weights @ torch.cat([r.reshape(b, 16, 9), t], dim=-1)  # (B, V, 12)
+        rv = blend[..., :9].reshape(b, -1, 3, 3)
+        verts = (rv * v_posed[:, :, None, :]).sum(-1) + blend[..., 9:] + transl[:, None]
+        keypoints = torch.cat([g[..., :3, 3] + transl[:, None], verts[:, h.tip_ids]], dim=1)
+        with torch.no_grad():
+            n = (rv[:, self.sub].detach() @ self.rest_normals[None, :, :, None])[..., 0]
+            n = torch.nn.functional.normalize(n, dim=-1)
+        return _PosedHand(verts, keypoints, n)
+
+
 class _Evaluator:
     """Energy (and its gradient) of a batch of hand states on one object."""
 
     def __init__(self, hand: HandModel, ctx: HandContext, sdf: SdfGrid, obj_points: Tensor, cfg: OptimConfig):
         self.hand, self.ctx, self.sdf, self.obj_points, self.cfg = hand, ctx, sdf, obj_points, cfg
         self.sub = torch.arange(0, hand.num_verts, cfg.inside_vertex_stride)
+        self.skin = _FastSkinning(hand, self.sub)
         lim = hand.joint_limits
         self.lo, self.hi = lim[..., 0], lim[..., 1]
 
@@ -199,18 +244,18 @@ class _Evaluator:
         x = x.detach().requires_grad_(grad)
         with torch.set_grad_enabled(grad):
             orient, pose, transl = self.pose(x)
-            out = self.hand(orient, pose, transl=transl)
+            out = self.skin(orient, pose, transl)
             verts = out.vertices
             vsdf = self.sdf.query(verts)  # (B, V)
-            cpos = torch.gather(verts, 1, self.ctx.candidates[contacts][..., None].expand(-1, -1, 3))  # (B, n, 3)
-            csdf = self.sdf.query(cpos)
+            cidx = self.ctx.candidates[contacts]  # (B, n) vertex ids
+            cpos = torch.gather(verts, 1, cidx[..., None].expand(-1, -1, 3))  # (B, n, 3)
+            csdf = torch.gather(vsdf, 1, cidx)
             cnorm = en.sdf_normals(self.sdf, cpos)
-            vn = vertex_normals(verts, self.hand.faces)
             terms = en.EnergyTerms(
                 fc=en.force_closure_energy(cpos, cnorm, self.cfg.torque_length),
                 dis=en.contact_distance_energy(csdf),
                 pen=en.hand_penetration_energy(vsdf),
-                inside=en.object_inside_hand_energy(self.obj_points, verts[:, self.sub], vn[:, self.sub]),
+                inside=en.object_inside_hand_energy(self.obj_points, verts[:, self.sub], out.sub_normals),
                 spen=en.self_penetration_energy(out.keypoints[:, self.ctx.spen_keypoints], self.ctx.spen_pairs,
                                                 self.cfg.spen_margin),
                 joints=self.hand.joint_limit_penalty(pose),
@@ -232,8 +277,8 @@ def _draw_contacts(ctx: HandContext, template: Tensor, n: int, gen: torch.Genera
 def optimise_hands(
     hand: HandModel, ctx: HandContext, mesh: trimesh.Trimesh, sdf: SdfGrid, batch: int,
     init_cfg: InitConfig, cfg: OptimConfig, seed: int, on_step=None,
-) -> tuple[Tensor, Tensor, Tensor, float]:
-    """Run the annealed optimisation; returns the states (B, 51), contacts, templates and the acceptance rate."""
+) -> tuple[_Evaluator, Tensor, Tensor, Tensor, float]:
+    """Run the annealed optimisation; returns the evaluator, states (B, 51), contacts, templates, acceptance."""
     rng = np.random.default_rng(seed)
     gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
     init = initial_hands(hand, mesh, batch, init_cfg, rng)
@@ -266,7 +311,7 @@ def optimise_hands(
         g = torch.where(accept[:, None], g_new, g)
         if on_step is not None:
             on_step(k, float(accept.float().mean()))
-    return x, contacts, template, accepted / n
+    return ev, x, contacts, template, accepted / n
 
 
 def _part_min_sdf(vsdf: Tensor, masks: Tensor) -> Tensor:
@@ -278,10 +323,14 @@ def _part_min_sdf(vsdf: Tensor, masks: Tensor) -> Tensor:
 def close_fingers(ev: _Evaluator, x: Tensor, cfg: CloseConfig) -> Tensor:
     """Bend each finger until it touches the surface, revert penetration, squeeze by at most ``cfg.squeeze``."""
     masks = ev.ctx.part_masks[list(FINGER_PARTS)]  # (5, V)
-    bend_idx = torch.zeros(5, 45, dtype=torch.bool)
+    bend_idx = torch.zeros(5, 45)
     for f, part in enumerate(FINGER_PARTS):
         for j in PART_JOINTS[part]:
-            bend_idx[f, 3 * (j - 1) + 2] = True
+            bend_idx[f, 3 * (j - 1) + 2] = 1.0
+    # The thumb closes by opposition: CMC twist up and spread down (palmar) besides the bends.
+    cmc = PART_JOINTS[THUMB][0]
+    bend_idx[FINGER_PARTS.index(THUMB), 3 * (cmc - 1)] = cfg.thumb_twist_ratio
+    bend_idx[FINGER_PARTS.index(THUMB), 3 * (cmc - 1) + 1] = -cfg.thumb_spread_ratio
     b = x.shape[0]
     dummy_c = torch.zeros(b, ev.cfg.num_contacts, dtype=torch.int64)
     dummy_t = torch.zeros(b, dtype=torch.int64)
@@ -290,7 +339,7 @@ def close_fingers(ev: _Evaluator, x: Tensor, cfg: CloseConfig) -> Tensor:
         return _part_min_sdf(ev(state, dummy_c, dummy_t, grad=False)[3], masks)
 
     def apply(state: Tensor, delta: Tensor) -> Tensor:  # delta (B, 5) radians per finger
-        d = (delta[:, :, None] * bend_idx[None].float()).sum(dim=1)  # (B, 45)
+        d = (delta[:, :, None] * bend_idx[None]).sum(dim=1)  # (B, 45)
         return ev.clamp(torch.cat([state[:, :6], state[:, 6:] + d], dim=1))
 
     cur = finger_sdf(x)
@@ -307,7 +356,6 @@ def close_fingers(ev: _Evaluator, x: Tensor, cfg: CloseConfig) -> Tensor:
         delta = torch.where(phase == 0, cfg.coarse_step, torch.where(phase == 1, cfg.fine_step, 0.0))
         x_new = apply(x, delta)
         new = finger_sdf(x_new)
-        stuck = (x_new - x).abs().reshape(b, 1, 51)[..., 6:].reshape(b, 15, 3).sum() == 0
         coarse_bad = (phase == 0) & (new < -cfg.max_penetration)
         fine_bad = (phase == 1) & (new < -cfg.squeeze)
         keep = (phase < 2) & ~coarse_bad & ~fine_bad
@@ -316,8 +364,6 @@ def close_fingers(ev: _Evaluator, x: Tensor, cfg: CloseConfig) -> Tensor:
         cur = torch.where(keep, new, cur)
         phase = torch.where(coarse_bad | ((phase == 0) & (new < cfg.contact_dist)), 1, phase)
         phase = torch.where(fine_bad, 2, phase)
-        if bool(stuck):
-            break
     return x
 
 
@@ -344,18 +390,16 @@ def label_grasp_types(touching: Tensor, index_side_touch: Tensor) -> list[str]:
 
 def synthesize_batch(
     hand: HandModel, ctx: HandContext, mesh: trimesh.Trimesh, sdf: SdfGrid, batch: int, seed: int,
-    init_cfg: InitConfig = InitConfig(), cfg: OptimConfig = OptimConfig(), close_cfg: CloseConfig = CloseConfig(),
+    init_cfg: InitConfig | None = None, cfg: OptimConfig | None = None, close_cfg: CloseConfig | None = None,
     on_step=None,
 ) -> SynthBatch:
-    """Optimise ``batch`` hands on ``mesh`` and close their fingers; deterministic in ``seed``."""
-    x, contacts, template, acc = optimise_hands(hand, ctx, mesh, sdf, batch, init_cfg, cfg, seed, on_step)
-    ev = _Evaluator(hand, ctx, sdf, torch.zeros(1, 3), cfg)
+    """Optimise ``batch`` hands on ``mesh`` and close their fingers; deterministic in ``seed`` (None: defaults)."""
+    init_cfg = InitConfig() if init_cfg is None else init_cfg
+    cfg = OptimConfig() if cfg is None else cfg
+    close_cfg = CloseConfig() if close_cfg is None else close_cfg
+    ev, x, contacts, template, acc = optimise_hands(hand, ctx, mesh, sdf, batch, init_cfg, cfg, seed, on_step)
     with torch.no_grad():
         x = close_fingers(ev, x, close_cfg)
-    ev.obj_points = optimise_pts = torch.as_tensor(
-        sample_surface_points(np.asarray(mesh.vertices), np.asarray(mesh.faces), cfg.inside_points, seed=seed % 2**31)
-        .points, dtype=torch.float32)  # fmt: skip
-    del optimise_pts
     energy, terms, _, vsdf, verts = ev(x, contacts, template, grad=False)
     touching = _part_min_sdf(vsdf, ctx.part_masks) < close_cfg.touch_dist
     side_touch = (torch.where(ctx.index_side[None], vsdf, torch.full_like(vsdf, 1e3)).min(dim=1).values

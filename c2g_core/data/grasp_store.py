@@ -1,0 +1,133 @@
+"""Pickle-free, byte-deterministic storage of C2G-Synth grasps: shards, per-object partial files, loading.
+
+Layout under a root (``assets/data/grasps``)::
+
+    <root>/<split>/shard_<i:03d>_of_<n:03d>.npz          final shard (written once, when every object is done)
+    <root>/.partial/<split>/shard_<i>_of_<n>/<object_id>.npz   per-object checkpoints (gitignored), removed after
+
+Every file is an ``.npz`` (a zip of ``.npy`` arrays) written with fixed zip timestamps and no compression, to a
+temporary name and then ``os.replace``-d, so a killed run never leaves a half-written file and regenerating a
+shard gives the same bytes. Strings are numpy unicode arrays; ``meta_json`` is a 0-d unicode array holding JSON.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import re
+import zipfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+SHARD_RE = re.compile(r"shard_(\d{3})_of_(\d{3})\.npz$")
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+
+GRASP_COLUMNS: dict[str, tuple[str, tuple[int, ...]]] = {
+    "object_id": ("<U64", ()),
+    "hand_model": ("<U32", ()),
+    "object_scale": ("float32", ()),
+    "global_orient": ("float32", (3,)),
+    "hand_pose": ("float32", (45,)),
+    "transl": ("float32", (3,)),
+    "grasp_type": ("<U16", ()),
+    "template": ("<U16", ()),
+    "vol_cm3": ("float32", ()),
+    "vol_filled_cm3": ("float32", ()),
+    "depth_cm": ("float32", ()),
+    "sd_cm": ("float32", ()),
+    "sd_palm_cm": ("float32", ()),
+    "eps": ("float32", ()),
+    "dirs_held": ("int8", ()),
+    "palm_up": ("float32", ()),
+    "energy": ("float32", ()),
+    "e_fc": ("float32", ()),
+    "e_dis": ("float32", ()),
+    "e_pen": ("float32", ()),
+    "e_inside": ("float32", ()),
+    "e_spen": ("float32", ()),
+    "e_joints": ("float32", ()),
+    "e_prior": ("float32", ()),
+}
+"""Per-grasp columns of a shard: dtype and trailing shape (leading axis K = number of grasps)."""
+
+
+def shard_name(index: int, count: int) -> str:
+    """File name of shard ``index`` of ``count``."""
+    return f"shard_{index:03d}_of_{count:03d}.npz"
+
+
+def shard_path(root: Path, split: str, index: int, count: int) -> Path:
+    """Path of a final shard."""
+    return Path(root) / split / shard_name(index, count)
+
+
+def partial_dir(root: Path, split: str, index: int, count: int, work_dir: Path | None = None) -> Path:
+    """Folder of the per-object checkpoints of one shard."""
+    base = Path(work_dir) if work_dir is not None else Path(root) / ".partial"
+    return base / split / f"shard_{index:03d}_of_{count:03d}"
+
+
+def write_npz_atomic(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
+    """Write arrays as an uncompressed ``.npz`` with fixed timestamps (same arrays → same bytes), atomically."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED) as zf:
+        for name in sorted(arrays):
+            arr = np.asarray(arrays[name])
+            if arr.dtype == object:
+                raise ValueError(f"column '{name}' is an object array; only plain dtypes are stored")
+            buf = io.BytesIO()
+            np.lib.format.write_array(buf, arr if arr.flags.c_contiguous else arr.copy(), allow_pickle=False)
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=_ZIP_DATE)
+            info.external_attr = 0o644 << 16
+            zf.writestr(info, buf.getvalue())
+    os.replace(tmp, path)
+
+
+def read_npz(path: Path) -> dict[str, np.ndarray]:
+    """Read every array of an ``.npz`` (no pickle allowed)."""
+    with np.load(path, allow_pickle=False) as z:
+        return {k: z[k] for k in z.files}
+
+
+def empty_columns() -> dict[str, np.ndarray]:
+    """Zero-length arrays of every grasp column."""
+    return {k: np.zeros((0, *shape), dtype=dt) for k, (dt, shape) in GRASP_COLUMNS.items()}
+
+
+def concat_columns(parts: Sequence[Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Concatenate per-object column dicts in order (dtype-normalised)."""
+    out = empty_columns()
+    for k, (dt, _) in GRASP_COLUMNS.items():
+        arrs = [np.asarray(p[k]).astype(dt) for p in parts if len(p[k])]
+        if arrs:
+            out[k] = np.concatenate(arrs, axis=0)
+    return out
+
+
+def meta_array(meta: Mapping) -> np.ndarray:
+    """0-d unicode array holding ``meta`` as sorted-key JSON."""
+    return np.array(json.dumps(meta, sort_keys=True, separators=(",", ":")))
+
+
+def read_meta(arrays: Mapping[str, np.ndarray]) -> dict:
+    """Parse ``meta_json`` of a shard or partial file."""
+    return json.loads(str(arrays["meta_json"]))
+
+
+def list_shards(root: Path, split: str) -> list[Path]:
+    """Final shard files of a split, sorted by name."""
+    folder = Path(root) / split
+    if not folder.is_dir():
+        return []
+    return sorted(p for p in folder.iterdir() if SHARD_RE.search(p.name))
+
+
+def load_split_grasps(root: Path, split: str) -> dict[str, np.ndarray]:
+    """All grasps of a split (every final shard, in name order) as one column dict."""
+    shards = [read_npz(p) for p in list_shards(root, split)]
+    return concat_columns(shards)

@@ -1,0 +1,270 @@
+"""The C2G-Synth production driver: per-object synthesis + filter, sharding, checkpoints and resumption.
+
+A split's objects (catalog order) go to shards by ``k % n``. Each object is synthesised in rounds of
+``hands_per_object`` optimised hands until ``grasps_per_object`` pass the physics filter or ``max_rounds`` is
+reached; its kept grasps (at most ``grasps_per_object``, chosen round-robin over grasp types by energy) are
+checkpointed to a per-object partial file. When every object of a shard has one, the shard is written once and
+the partial files are removed. A rerun skips finished shards and finished objects. The seed of round ``r`` of an
+object is derived from the global seed and the object id, so results do not depend on order or worker count;
+torch runs with a fixed number of threads per worker.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import multiprocessing
+import shutil
+import time
+from collections import Counter
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from c2g_core.data import grasp_store as gs
+from c2g_core.data.catalog import DEFAULT_CATALOG_PATH, read_catalog
+from c2g_core.data.grasp_filter import REJECT_REASONS, FilterConfig, filter_grasps, palm_normals
+from c2g_core.data.grasp_init import TEMPLATE_NAMES, InitConfig
+from c2g_core.data.objects import ObjectRecipe, make_object_mesh
+from c2g_core.data.synth import GRASP_TYPES, CloseConfig, OptimConfig, hand_context, object_sdf, synthesize_batch
+from c2g_core.hand.mano import default_hand
+
+logger = logging.getLogger(__name__)
+
+SYNTH_VERSION = "c2g-synth-1"
+"""Version tag of the synthesis algorithm, stored in every shard's meta (bump when results change)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SynthConfig:
+    """Everything that decides the content of a C2G-Synth shard (plus where and how fast to run)."""
+
+    split: str = "train"
+    """Catalog split to synthesise: train, val or test."""
+    shard: str = "all/1"
+    """Shard(s) to make, ``i/n`` (shard i of n; objects k with k % n == i) or ``all/n`` (every shard of n)."""
+    seed: int = 0
+    """Global seed; each object's seeds derive from it and the object id."""
+    grasps_per_object: int = 10
+    """Kept grasps wanted per object (at most this many are stored)."""
+    hands_per_object: int = 32
+    """Optimised candidate hands per round."""
+    max_rounds: int = 3
+    """Rounds of ``hands_per_object`` candidates per object at most (stop early once enough are kept)."""
+    iterations: int = 800
+    """Optimisation steps per round (sets ``optim.iterations``)."""
+    limit_objects: int | None = None
+    """Use only the first N objects of the split (before sharding); None for all."""
+    object_ids: tuple[str, ...] = ()
+    """Use only these object ids of the split (before sharding); empty for all."""
+    out: Path = Path("assets/data/grasps")
+    """Output root; shards go to ``<out>/<split>/shard_<i>_of_<n>.npz``."""
+    work_dir: Path | None = None
+    """Folder of per-object checkpoints; ``<out>/.partial`` when None."""
+    catalog: Path = DEFAULT_CATALOG_PATH
+    """Object catalog JSON."""
+    workers: int = 2
+    """Worker processes (objects run in parallel); 0 runs in this process."""
+    torch_threads: int = 1
+    """Torch threads per worker (results are reproducible for a fixed value)."""
+    progress: bool = True
+    """Show a tqdm progress bar."""
+    init: InitConfig = InitConfig()
+    """Initialisation around the convex hull."""
+    optim: OptimConfig = OptimConfig()
+    """Energy weights and annealing schedule."""
+    close: CloseConfig = CloseConfig()
+    """Close-until-contact post-process."""
+    filter: FilterConfig = FilterConfig()
+    """Physics-filter thresholds."""
+
+
+def parse_shard(spec: str) -> tuple[list[int], int]:
+    """``"i/n"`` → ([i], n); ``"all/n"`` → ([0..n-1], n)."""
+    try:
+        a, b = spec.split("/")
+        n = int(b)
+        idx = list(range(n)) if a == "all" else [int(a)]
+    except ValueError as err:
+        raise ValueError(f"--shard must look like 'i/n' or 'all/n', got {spec!r}") from err
+    if n < 1 or any(not 0 <= i < n for i in idx):
+        raise ValueError(f"shard index out of range in {spec!r}")
+    return idx, n
+
+
+def object_seed(seed: int, object_id: str, round_index: int) -> int:
+    """Deterministic 63-bit seed of one round of one object."""
+    h = hashlib.sha256(f"{seed}:{object_id}:{round_index}".encode()).digest()
+    return int.from_bytes(h[:8], "little") >> 1
+
+
+def content_config(cfg: SynthConfig) -> dict:
+    """The part of the config that decides shard content (paths and speed settings left out)."""
+    d = dataclasses.asdict(cfg)
+    for k in ("shard", "out", "work_dir", "workers", "progress", "catalog", "limit_objects", "object_ids"):
+        d.pop(k)
+    return json.loads(json.dumps(d, default=str))
+
+
+def split_objects(cfg: SynthConfig) -> list[ObjectRecipe]:
+    """The split's recipes after ``object_ids`` / ``limit_objects``."""
+    recipes = read_catalog(cfg.catalog)[cfg.split]
+    if cfg.object_ids:
+        wanted = set(cfg.object_ids)
+        recipes = [r for r in recipes if r.object_id in wanted]
+    if cfg.limit_objects is not None:
+        recipes = recipes[: cfg.limit_objects]
+    return recipes
+
+
+def _select(types: list[str], energy: np.ndarray, k: int) -> list[int]:
+    """Up to ``k`` indices, round-robin over grasp types, lowest energy first within a type."""
+    by_type = {
+        t: sorted((i for i, ti in enumerate(types) if ti == t), key=lambda i: (energy[i], i)) for t in GRASP_TYPES
+    }
+    out: list[int] = []
+    while len(out) < k and any(by_type.values()):
+        for t in GRASP_TYPES:
+            if by_type[t] and len(out) < k:
+                out.append(by_type[t].pop(0))
+    return sorted(out)
+
+
+_WORKER: dict = {}
+
+
+def _worker_init(threads: int) -> None:
+    torch.set_num_threads(threads)
+    hand = default_hand()
+    _WORKER.update(hand=hand, ctx=hand_context(hand))
+
+
+def synthesize_object(recipe: ObjectRecipe, cfg: SynthConfig) -> tuple[dict[str, np.ndarray], dict]:
+    """Synthesise and filter one object's grasps; returns its kept columns and its statistics."""
+    if not _WORKER:
+        _worker_init(cfg.torch_threads)
+    hand, ctx = _WORKER["hand"], _WORKER["ctx"]
+    mesh = make_object_mesh(recipe)
+    optim = dataclasses.replace(cfg.optim, iterations=cfg.iterations)
+    sdf = object_sdf(mesh, optim)
+    rows: list[dict[str, np.ndarray]] = []
+    reasons: Counter[str] = Counter()
+    types_all: Counter[str] = Counter()
+    acc, n_cand, t0 = [], 0, time.time()
+    for r in range(cfg.max_rounds):
+        res = synthesize_batch(hand, ctx, mesh, sdf, cfg.hands_per_object, object_seed(cfg.seed, recipe.object_id, r),
+                               cfg.init, optim, cfg.close)  # fmt: skip
+        acc.append(res.acceptance)
+        n_cand += cfg.hands_per_object
+        palm = palm_normals(res.global_orient, ctx.palmar)
+        fr = filter_grasps(mesh, hand, res.vertices.numpy(), res.touching.numpy(), palm, cfg.filter)
+        reasons.update(REJECT_REASONS[i] for i in fr.reason)
+        types_all.update(res.grasp_type)
+        t = res.terms
+        for k in np.nonzero(fr.reason == 0)[0]:
+            rows.append({
+                "object_id": recipe.object_id, "hand_model": hand.name, "object_scale": 1.0,
+                "global_orient": res.global_orient[k].numpy(), "hand_pose": res.hand_pose[k].numpy(),
+                "transl": res.transl[k].numpy(), "grasp_type": res.grasp_type[k],
+                "template": TEMPLATE_NAMES[int(res.template[k])],
+                "vol_cm3": fr.vol_cm3[k], "vol_filled_cm3": fr.vol_filled_cm3[k], "depth_cm": fr.depth_cm[k],
+                "sd_cm": fr.sd_cm[k], "sd_palm_cm": fr.sd_palm_cm[k], "eps": fr.eps[k], "dirs_held": fr.dirs_held[k],
+                "palm_up": fr.palm_up[k], "energy": float(res.energy[k]), "e_fc": float(t.fc[k]),
+                "e_dis": float(t.dis[k]), "e_pen": float(t.pen[k]), "e_inside": float(t.inside[k]),
+                "e_spen": float(t.spen[k]), "e_joints": float(t.joints[k]), "e_prior": float(t.prior[k]),
+            })  # fmt: skip
+        if len(rows) >= cfg.grasps_per_object:
+            break
+    pick = _select([str(x["grasp_type"]) for x in rows], np.array([x["energy"] for x in rows]), cfg.grasps_per_object)
+    cols = gs.concat_columns([{k: np.asarray([rows[i][k] for i in pick]).reshape(len(pick), *shape)
+                               for k, (_, shape) in gs.GRASP_COLUMNS.items()}]) if pick else gs.empty_columns()
+    stats = {
+        "object_id": recipe.object_id, "candidates": n_cand, "passed": len(rows), "kept": len(pick),
+        "reasons": dict(sorted(reasons.items())), "types_candidates": dict(sorted(types_all.items())),
+        "acceptance": float(np.mean(acc)),
+    }
+    logger.info("%s: %d/%d kept in %.0fs", recipe.object_id, len(pick), n_cand, time.time() - t0)
+    return cols, stats
+
+
+def _run_one(args: tuple[ObjectRecipe, SynthConfig, str]) -> dict:
+    recipe, cfg, path = args
+    t0 = time.time()
+    cols, stats = synthesize_object(recipe, cfg)
+    gs.write_npz_atomic(Path(path), {**cols, "meta_json": gs.meta_array({"stats": stats})})
+    return {**stats, "seconds": time.time() - t0}
+
+
+def _iter_results(jobs: list, cfg: SynthConfig) -> Iterator[dict]:
+    if cfg.workers <= 0 or len(jobs) <= 1:
+        _worker_init(cfg.torch_threads)
+        for job in jobs:
+            yield _run_one(job)
+        return
+    ctx = multiprocessing.get_context("spawn")
+    with ctx.Pool(min(cfg.workers, len(jobs)), initializer=_worker_init, initargs=(cfg.torch_threads,)) as pool:
+        yield from pool.imap_unordered(_run_one, jobs)
+
+
+def _check_partial_config(pdir: Path, cfg: SynthConfig) -> None:
+    """Refuse to mix checkpoints made with another config (a resumed run must use the same settings)."""
+    want = json.dumps({"version": SYNTH_VERSION, "config": content_config(cfg)}, sort_keys=True, indent=1)
+    path = pdir / "config.json"
+    if path.is_file():
+        if path.read_text() != want:
+            raise RuntimeError(
+                f"the checkpoints in {pdir} were made with other settings; rerun with the same settings, "
+                f"or delete that folder to start the shard again"
+            )
+        return
+    tmp = path.with_name(".config.json.tmp")
+    tmp.write_text(want)
+    tmp.replace(path)
+
+
+def run_synth(cfg: SynthConfig) -> list[Path]:
+    """Make (or finish) the configured shards; returns the shard paths that exist afterwards."""
+    indices, count = parse_shard(cfg.shard)
+    recipes = split_objects(cfg)
+    done: list[Path] = []
+    for i in indices:
+        final = gs.shard_path(cfg.out, cfg.split, i, count)
+        if final.is_file():
+            logger.info("shard %s exists, skipped", final)
+            done.append(final)
+            continue
+        members = [r for k, r in enumerate(recipes) if k % count == i]
+        pdir = gs.partial_dir(cfg.out, cfg.split, i, count, cfg.work_dir)
+        pdir.mkdir(parents=True, exist_ok=True)
+        _check_partial_config(pdir, cfg)
+        jobs = [(r, cfg, str(pdir / f"{r.object_id}.npz")) for r in members
+                if not (pdir / f"{r.object_id}.npz").is_file()]  # fmt: skip
+        bar = tqdm(total=len(members), initial=len(members) - len(jobs), desc=f"{cfg.split} {i}/{count}",
+                   disable=not cfg.progress, dynamic_ncols=True)  # fmt: skip
+        t0, kept, cand, accs = time.time(), 0, 0, []
+        for st in _iter_results(jobs, cfg):
+            kept, cand = kept + st["kept"], cand + st["candidates"]
+            accs.append(st["acceptance"])
+            bar.update(1)
+            bar.set_postfix(grasps_s=f"{kept / max(time.time() - t0, 1e-9):.3f}", kept=kept,
+                            pass_rate=f"{kept / max(cand, 1):.2f}", accept=f"{np.mean(accs):.2f}")  # fmt: skip
+            logger.info("object %s: kept %d of %d candidates in %.0f s (reasons %s)", st["object_id"], st["kept"],
+                        st["candidates"], st["seconds"], st["reasons"])  # fmt: skip
+        bar.close()
+        parts, stats = [], []
+        for r in members:
+            arr = gs.read_npz(pdir / f"{r.object_id}.npz")
+            stats.append(gs.read_meta(arr)["stats"])
+            parts.append(arr)
+        meta = {"version": SYNTH_VERSION, "split": cfg.split, "shard": [i, count], "seed": cfg.seed,
+                "config": content_config(cfg), "objects": [r.object_id for r in members], "stats": stats}  # fmt: skip
+        gs.write_npz_atomic(final, {**gs.concat_columns(parts), "meta_json": gs.meta_array(meta)})
+        shutil.rmtree(pdir)
+        logger.info("wrote %s (%d grasps)", final, sum(s["kept"] for s in stats))
+        done.append(final)
+    return done

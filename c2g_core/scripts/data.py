@@ -1,0 +1,118 @@
+"""``c2g data synth|export|catalog``: make, export and catalog the C2G-Synth grasp dataset.
+
+Examples::
+
+    c2g data synth default --split test --shard all/1 --grasps-per-object 20
+    c2g data synth default --split train --shard all/53 --workers 2      # resumable: rerun the same command
+    c2g data synth smoke --split test --limit-objects 1 --out /tmp/grasps
+    c2g data export --split test --limit 5 --out /tmp/export
+    c2g data catalog --out assets/data/objects.json
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Union
+
+import tyro
+
+from c2g_core.data.catalog import DEFAULT_CATALOG_PATH
+from c2g_core.data.grasp_filter import FilterConfig
+from c2g_core.data.synth import OptimConfig
+from c2g_core.data.synth_run import SynthConfig
+
+SYNTH_PRESETS: dict[str, tuple[str, SynthConfig]] = {
+    "default": ("Production settings of C2G-Synth (data.md §8 lessons).", SynthConfig()),
+    "smoke": (
+        "Tiny run for tests: 4 hands, 30 steps, 1 round, loose filter, in-process.",
+        SynthConfig(
+            grasps_per_object=2, hands_per_object=4, max_rounds=1, iterations=30, workers=0,
+            optim=OptimConfig(sdf_resolution_max=48, sdf_spacing=0.005),
+            filter=FilterConfig(max_vol_cm3=50.0, max_depth_cm=5.0, min_eps=-1.0, max_sd_cm=100.0,
+                                cradle_max_up=1.0, palm_out_test=False, axis_test=False),
+        ),
+    ),
+}  # fmt: skip
+"""Presets of ``c2g data synth``: name -> (description, config)."""
+
+if TYPE_CHECKING:
+    SynthPreset = SynthConfig
+else:
+    SynthPreset = tyro.extras.subcommand_type_from_defaults(
+        defaults={k: c for k, (_, c) in SYNTH_PRESETS.items()},
+        descriptions={k: d for k, (d, _) in SYNTH_PRESETS.items()},
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class SynthCommand:
+    """Synthesise grasps (optimiser + close-until-contact + physics filter) into resumable shards."""
+
+    run: Annotated[SynthPreset, tyro.conf.arg(name="")]
+
+
+@dataclasses.dataclass(frozen=True)
+class ExportCommand:
+    """Export kept grasps per object as object.obj + grasps.npz (the ``c2g generate`` format)."""
+
+    split: str = "test"
+    """Split to export: train, val or test."""
+    limit: int | None = None
+    """Export at most this many objects (in shard order); None for all."""
+    out: Path = Path("export")
+    """Output folder; one sub-folder per object."""
+    root: Path = Path("assets/data/grasps")
+    """Root of the grasp shards."""
+    num_points: int = 2048
+    """Object surface points per object (seeded) for the contact maps."""
+    catalog: Path = DEFAULT_CATALOG_PATH
+    """Object catalog JSON."""
+
+
+@dataclasses.dataclass(frozen=True)
+class CatalogCommand:
+    """Rebuild the object catalog (recipes split by object) as JSON."""
+
+    out: Path = DEFAULT_CATALOG_PATH
+    """Output JSON file."""
+    seed: int = 0
+    """Seed of the draw."""
+
+
+DataCommand = Union[
+    Annotated[SynthCommand, tyro.conf.subcommand("synth")],
+    Annotated[ExportCommand, tyro.conf.subcommand("export")],
+    Annotated[CatalogCommand, tyro.conf.subcommand("catalog")],
+]
+
+
+def main(cfg: Annotated[DataCommand, tyro.conf.arg(name="")]) -> None:
+    """Make (synth), export or catalog the C2G-Synth dataset."""
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    log = logging.getLogger(__name__)
+    if isinstance(cfg, SynthCommand):
+        from c2g_core.data.synth_run import run_synth  # noqa: PLC0415  (keeps --help fast)
+
+        for path in run_synth(cfg.run):
+            log.info("shard ready: %s", path)
+    elif isinstance(cfg, ExportCommand):
+        from c2g_core.data.grasp_export import export_split  # noqa: PLC0415
+        from c2g_core.hand import default_hand  # noqa: PLC0415
+
+        folders = export_split(default_hand(), cfg.root, cfg.split, cfg.out, cfg.limit, cfg.num_points, cfg.catalog)
+        log.info("exported %d objects to %s", len(folders), cfg.out)
+    else:
+        from c2g_core.data.catalog import write_catalog  # noqa: PLC0415
+
+        write_catalog(cfg.out, seed=cfg.seed)
+
+
+def entrypoint() -> None:
+    """Run ``data`` as its own command (``python -m c2g_core.scripts.data``)."""
+    tyro.cli(main)
+
+
+if __name__ == "__main__":
+    entrypoint()

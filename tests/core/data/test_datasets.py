@@ -1,0 +1,185 @@
+"""Tests of the C2G-Synth torch Dataset on a tiny shard written here in the synthesiser's format."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+import c2g_core.data.datasets as datasets_mod
+from c2g_core.data import make_object_mesh, procedural_recipe
+from c2g_core.data.catalog import CatalogEntry, write_entries
+from c2g_core.data.datasets import C2GSynthDataset, collate_grasp_samples, default_cache_dir
+from c2g_core.data.formats import DatasetFormatError, DatasetNotFoundError
+from c2g_core.data.grasp_export import object_points
+from c2g_core.geometry.contact import compute_contact_map
+from c2g_core.hand import default_hand
+from c2g_core.structs import GraspSample
+
+N = 256
+RECIPES = (procedural_recipe("can", 11), procedural_recipe("bottle", 12))
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return default_hand()
+
+
+def _grasp_params(hand, recipe, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Parameters placing the default hand's index tip 2 mm off the object's +x side."""
+    mesh = make_object_mesh(recipe)
+    go = rng.normal(0, 0.5, 3).astype(np.float32)
+    hp = rng.normal(0, 0.1, 45).astype(np.float32)
+    out = hand(torch.from_numpy(go)[None], torch.from_numpy(hp)[None])
+    tip = out.vertices[0, int(hand.tip_ids[1])].double().numpy()
+    side = mesh.vertices[np.argmax(mesh.vertices[:, 0])]
+    return go, hp, (side + [0.002, 0, 0] - tip).astype(np.float32)
+
+
+def _write_shard(path: Path, hand, rows: list, hand_model: str = "default", drop: str | None = None) -> None:
+    rng = np.random.default_rng(0)
+    params = [_grasp_params(hand, RECIPES[i], rng) for i in rows]
+    k = len(rows)
+    arrays = {
+        "object_id": np.array([RECIPES[i].object_id for i in rows], dtype="<U64"),
+        "hand_model": np.array([hand_model] * k, dtype="<U32"),
+        "object_scale": np.ones(k, np.float32),
+        "global_orient": np.stack([p[0] for p in params]),
+        "hand_pose": np.stack([p[1] for p in params]),
+        "transl": np.stack([p[2] for p in params]),
+        "grasp_type": np.array(["power"] * k, dtype="<U16"),
+        "vol_cm3": np.ones(k, np.float32),
+        "depth_cm": np.full(k, 0.2, np.float32),
+        "sd_cm": np.full(k, 0.5, np.float32),
+        "eps": np.full(k, 0.01, np.float32),
+        "meta_json": np.array(json.dumps({"seed": 0})),
+    }
+    if drop:
+        arrays.pop(drop)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(path, **arrays)
+
+
+@pytest.fixture(scope="module")
+def synth(tmp_path_factory, hand) -> dict:
+    base = tmp_path_factory.mktemp("synth")
+    catalog = base / "objects.json"
+    entries = [CatalogEntry(r, "train", (0.1, 0.1, 0.1), 1e-4, 100) for r in RECIPES]
+    write_entries(catalog, entries)
+    root = base / "grasps"
+    _write_shard(root / "train" / "shard_000_of_002.npz", hand, [0, 1, 0])
+    _write_shard(root / "train" / "shard_001_of_002.npz", hand, [1, 1])
+    return {"root": root, "catalog": catalog}
+
+
+def _dataset(synth, hand, cache_dir: Path, **kw) -> C2GSynthDataset:
+    return C2GSynthDataset("train", root=synth["root"], catalog=synth["catalog"], hand=hand, num_points=N,
+                           cache_dir=cache_dir, **kw)  # fmt: skip
+
+
+def test_samples_match_their_definition(synth, hand, tmp_path) -> None:
+    ds = _dataset(synth, hand, tmp_path / "cache")
+    assert len(ds) == 5
+    assert [ds.object_id(i) for i in range(5)] == [RECIPES[i].object_id for i in (0, 1, 0, 1, 1)]
+    for i in range(len(ds)):
+        s = ds[i]
+        assert isinstance(s, GraspSample)
+        assert s.points.shape == (N, 3) and s.normals.shape == (N, 3) and s.contact.shape == (N,)
+        assert s.hand_verts.shape == (hand.num_verts, 3) and s.hand_pose.shape == (45,)
+        assert all(a.dtype == np.float32 for a in s)
+        np.testing.assert_allclose(np.linalg.norm(s.normals, axis=1), 1.0, atol=1e-5)
+        out = hand(torch.from_numpy(s.global_orient)[None], torch.from_numpy(s.hand_pose)[None],
+                   transl=torch.from_numpy(s.transl)[None])  # fmt: skip
+        np.testing.assert_allclose(s.hand_verts, out.vertices[0].numpy(), atol=1e-6)
+        expected = compute_contact_map(torch.from_numpy(s.points)[None], torch.from_numpy(s.hand_verts)[None])[0]
+        np.testing.assert_allclose(s.contact, expected.numpy(), atol=1e-6)
+        assert 0.0 <= s.contact.min() and s.contact.max() <= 1.0 and s.contact.max() > 0.05  # hand is near
+    # the points lie on the centred catalog mesh and are the ones `c2g data export` writes
+    mesh = make_object_mesh(RECIPES[0])
+    dist = np.abs(mesh.nearest.signed_distance(ds[0].points[:32].astype(np.float64)))
+    assert dist.max() < 1e-6
+    points, normals = object_points(mesh, RECIPES[0].object_id, N, seed=0)
+    np.testing.assert_array_equal(ds[0].points, points)
+    np.testing.assert_array_equal(ds[0].normals, normals)
+
+
+def test_deterministic_and_cached(synth, hand, tmp_path, monkeypatch) -> None:
+    cache = tmp_path / "cache"
+    first = _dataset(synth, hand, cache)
+    items = [first[i] for i in range(len(first))]
+    assert first.stats == {"objects_sampled": 2, "shards_computed": 2}
+    assert len(list((cache / "objects").glob("*.npz"))) == 2
+    assert len(list((cache / "contact" / "train").glob("shard_*.npy"))) == 2
+    for _ in range(2):  # a second epoch is served from memory
+        [first[i] for i in range(len(first))]
+    assert first.stats == {"objects_sampled": 2, "shards_computed": 2}
+
+    # a new dataset on the same cache recomputes nothing: meshing or contact would raise
+    def boom(*args, **kwargs):
+        raise AssertionError("recomputed despite the cache")
+
+    monkeypatch.setattr(datasets_mod, "make_object_mesh", boom)
+    monkeypatch.setattr(datasets_mod, "compute_contact_map", boom)
+    again = _dataset(synth, hand, cache)
+    for a, b in zip(items, (again[i] for i in range(len(again)))):
+        for x, y in zip(a, b):
+            np.testing.assert_array_equal(x, y)
+    assert again.stats == {"objects_sampled": 0, "shards_computed": 0}
+    monkeypatch.undo()
+
+    # a fresh cache gives bit-identical samples (determinism); another seed gives other points
+    fresh = _dataset(synth, hand, tmp_path / "other")
+    for x, y in zip(items[3], fresh[3]):
+        np.testing.assert_array_equal(x, y)
+    other_seed = _dataset(synth, hand, tmp_path / "other", seed=1)
+    assert not np.array_equal(other_seed[0].points, items[0].points)
+
+
+def test_collate_and_transform(synth, hand, tmp_path) -> None:
+    shift = lambda s: s._replace(points=s.points + 1.0)  # noqa: E731
+    ds = _dataset(synth, hand, tmp_path / "cache", transform=shift)
+    plain = _dataset(synth, hand, tmp_path / "cache")
+    np.testing.assert_allclose(ds[0].points, plain[0].points + 1.0)
+    loader = torch.utils.data.DataLoader(plain, batch_size=2, collate_fn=collate_grasp_samples)
+    batch = next(iter(loader))
+    assert isinstance(batch, GraspSample)
+    assert batch.points.shape == (2, N, 3) and batch.contact.shape == (2, N)
+    assert batch.hand_verts.shape == (2, hand.num_verts, 3) and batch.hand_pose.dtype == torch.float32
+    default = torch.utils.data.default_collate([plain[0], plain[1]])
+    assert isinstance(default, GraspSample)
+    for x, y in zip(batch, default):
+        torch.testing.assert_close(x, y)
+
+
+def test_missing_or_empty_split_names_path_and_command(synth, hand, tmp_path) -> None:
+    with pytest.raises(DatasetNotFoundError, match=r"does not exist.*c2g data synth --split val") as info:
+        C2GSynthDataset("val", root=synth["root"], catalog=synth["catalog"], hand=hand, cache_dir=tmp_path)
+    assert str(synth["root"] / "val") in str(info.value)
+    (tmp_path / "empty" / "test").mkdir(parents=True)
+    with pytest.raises(DatasetNotFoundError, match=r"holds no shard.*c2g data synth --split test"):
+        C2GSynthDataset("test", root=tmp_path / "empty", catalog=synth["catalog"], hand=hand, cache_dir=tmp_path)
+
+
+def test_malformed_shards(synth, hand, tmp_path) -> None:
+    root = tmp_path / "grasps"
+    _write_shard(root / "train" / "shard_000_of_001.npz", hand, [0], drop="transl")
+    with pytest.raises(DatasetFormatError, match=r"shard_000_of_001\.npz.*transl"):
+        C2GSynthDataset("train", root=root, catalog=synth["catalog"], hand=hand, cache_dir=tmp_path)
+    _write_shard(root / "train" / "shard_000_of_001.npz", hand, [0], hand_model="MANO_RIGHT")
+    with pytest.raises(ValueError, match="MANO_RIGHT"):
+        C2GSynthDataset("train", root=root, catalog=synth["catalog"], hand=hand, cache_dir=tmp_path)
+    (root / "train" / "shard_000_of_001.npz").write_bytes(b"not a zip")
+    with pytest.raises(DatasetFormatError, match=r"shard_000_of_001\.npz"):
+        C2GSynthDataset("train", root=root, catalog=synth["catalog"], hand=hand, cache_dir=tmp_path)
+
+
+def test_default_cache_dir_is_outside_the_repo(monkeypatch, tmp_path) -> None:
+    monkeypatch.delenv("C2G_CACHE_DIR", raising=False)
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+    monkeypatch.setenv("HOME", str(tmp_path))
+    assert default_cache_dir() == tmp_path / ".cache" / "c2g" / "dataset"
+    repo = Path(datasets_mod.__file__).resolve().parents[2]
+    assert not default_cache_dir().resolve().is_relative_to(repo)

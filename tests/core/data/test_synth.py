@@ -1,0 +1,273 @@
+"""Tests of the C2G-Synth grasp synthesiser: energies, init, skinning, labels, storage, the smoke run, export."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from c2g_core.data import energies as en
+from c2g_core.data import grasp_store as gs
+from c2g_core.data import synth_run
+from c2g_core.data.catalog import read_catalog, read_catalog_entries
+from c2g_core.data.grasp_export import export_split
+from c2g_core.data.grasp_init import InitConfig, angles_to_pose, hand_frame, initial_hands
+from c2g_core.data.synth import OptimConfig, _FastSkinning, hand_context, label_grasp_types
+from c2g_core.geometry.normals import vertex_normals
+from c2g_core.geometry.rotations import axis_angle_to_matrix
+from c2g_core.geometry.sdf import build_sdf_grid
+from c2g_core.hand import anatomy, default_hand
+from c2g_core.scripts.data import SYNTH_PRESETS
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return default_hand()
+
+
+@pytest.fixture(scope="module")
+def ctx(hand):
+    return hand_context(hand)
+
+
+@pytest.fixture(scope="module")
+def sphere_sdf():
+    mesh = trimesh.creation.icosphere(subdivisions=3, radius=0.04)
+    return build_sdf_grid((np.asarray(mesh.vertices), np.asarray(mesh.faces)), resolution=40, padding=0.03)
+
+
+# ----------------------------------------------------------------------------- energies
+def test_force_closure_zero_for_opposing_normals() -> None:
+    pts = torch.tensor([[[0.03, 0.0, 0.0], [-0.03, 0.0, 0.0]]])
+    nrm = torch.tensor([[[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]]])
+    assert float(en.force_closure_energy(pts, nrm)) == pytest.approx(0.0, abs=1e-12)
+    same = torch.tensor([[[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]])
+    assert float(en.force_closure_energy(pts, same)) == pytest.approx(4.0)
+    # Opposing but offset normals leave a net torque.
+    off = torch.tensor([[[0.03, 0.02, 0.0], [-0.03, 0.0, 0.0]]])
+    assert float(en.force_closure_energy(off, nrm)) > 0.0
+
+
+def test_penetration_and_distance_terms(sphere_sdf) -> None:
+    far = torch.tensor([[[0.2, 0.0, 0.0], [0.0, 0.3, 0.0]]])
+    assert float(en.hand_penetration_energy(sphere_sdf.query(far))) == 0.0
+    inside = torch.tensor([[[0.0, 0.0, 0.0], [0.035, 0.0, 0.0]]])
+    pen = float(en.hand_penetration_energy(sphere_sdf.query(inside)))
+    assert pen == pytest.approx(0.04 + 0.005, abs=5e-3)  # trilinear error at the peak
+    on = torch.tensor([[[0.04, 0.0, 0.0]]])
+    assert float(en.contact_distance_energy(sphere_sdf.query(on))) < 1e-3
+
+
+def test_sdf_normals_point_outward(sphere_sdf) -> None:
+    dirs = torch.nn.functional.normalize(torch.randn(50, 3, generator=torch.Generator().manual_seed(0)), dim=-1)
+    n = en.sdf_normals(sphere_sdf, 0.04 * dirs)
+    assert float((n * dirs).sum(-1).min()) > 0.97
+
+
+def test_inside_hand_term_zero_when_far(hand) -> None:
+    z = torch.zeros(1, 3)
+    out = hand(z, torch.zeros(1, 45), transl=z)
+    n = vertex_normals(out.vertices, hand.faces)
+    far = torch.tensor([[1.0, 1.0, 1.0], [0.5, 0.5, 0.5]])
+    assert float(en.object_inside_hand_energy(far, out.vertices, n)) == 0.0
+    centre = out.vertices[0, hand.parts == 0].mean(0, keepdim=True)  # inside the palm
+    assert float(en.object_inside_hand_energy(centre, out.vertices, n)) > 0.0
+
+
+def test_self_penetration_zero_at_rest_and_positive_when_touching(hand, ctx) -> None:
+    z = torch.zeros(1, 3)
+    kp = hand(z, torch.zeros(1, 45), transl=z).keypoints[:, ctx.spen_keypoints]
+    assert float(en.self_penetration_energy(kp, ctx.spen_pairs)) == 0.0
+    a, b = ctx.spen_pairs[0]
+    kp2 = kp.clone()
+    kp2[0, b] = kp2[0, a]
+    assert float(en.self_penetration_energy(kp2, ctx.spen_pairs)) > 0.0
+
+
+def test_prior_and_joint_limits(hand, ctx) -> None:
+    t = ctx.templates[:1]
+    assert float(en.prior_energy(t, t)) == 0.0
+    assert float(hand.joint_limit_penalty(angles_to_pose(hand, t))) == pytest.approx(0.0, abs=1e-10)
+
+
+# ----------------------------------------------------------------------------- hand helpers
+def test_angles_to_pose_inverts_anatomical_angles(hand) -> None:
+    ang = 0.3 * torch.randn(4, 15, 3, generator=torch.Generator().manual_seed(1))
+    back = anatomy.anatomical_angles(angles_to_pose(hand, ang), hand.joint_frames)
+    torch.testing.assert_close(back, ang, atol=1e-5, rtol=0)
+
+
+def test_fast_skinning_matches_hand_model(hand) -> None:
+    g = torch.Generator().manual_seed(2)
+    orient, transl = torch.randn(3, 3, generator=g), torch.randn(3, 3, generator=g)
+    pose = 0.3 * torch.randn(3, 45, generator=g)
+    ref = hand(orient, pose, transl=transl)
+    fast = _FastSkinning(hand, torch.arange(0, hand.num_verts, 4))(orient, pose, transl)
+    torch.testing.assert_close(fast.vertices, ref.vertices, atol=1e-5, rtol=0)
+    torch.testing.assert_close(fast.keypoints, ref.keypoints, atol=1e-5, rtol=0)
+
+
+def test_initial_hands_face_the_object_and_are_seeded(hand) -> None:
+    mesh = trimesh.creation.box(extents=(0.06, 0.08, 0.12))
+    a = initial_hands(hand, mesh, 8, InitConfig(normal_jitter=0.0), np.random.default_rng(0))
+    b = initial_hands(hand, mesh, 8, InitConfig(normal_jitter=0.0), np.random.default_rng(0))
+    torch.testing.assert_close(a.transl, b.transl, rtol=0, atol=0)
+    frame = hand_frame(hand)
+    rot = axis_angle_to_matrix(a.global_orient).double()
+    palm = (rot @ torch.as_tensor(frame.palmar)[:, None])[..., 0]
+    wrist = torch.as_tensor(frame.wrist)
+    centre = (rot @ torch.as_tensor(frame.palm_centre - frame.wrist)[:, None])[..., 0] + wrist
+    centre = centre + a.transl.double()
+    to_obj = torch.nn.functional.normalize(-centre, dim=-1)
+    assert float((palm * to_obj).sum(-1).min()) > 0.3
+    assert len(set(a.template.tolist())) > 1
+
+
+def test_grasp_type_labels() -> None:
+    rows = torch.tensor([
+        [1, 1, 1, 1, 1, 0],  # palm + thumb + fingers
+        [0, 1, 1, 0, 0, 0],  # thumb + index
+        [0, 1, 1, 1, 0, 0],  # thumb + index + middle
+        [0, 1, 1, 1, 1, 1],  # thumb + 4 fingers
+        [0, 1, 1, 0, 0, 0],  # thumb + index side
+        [0, 0, 1, 1, 0, 0],  # no thumb
+    ], dtype=torch.bool)  # fmt: skip
+    side = torch.tensor([0, 0, 0, 0, 1, 0], dtype=torch.bool)
+    assert label_grasp_types(rows, side) == ["power", "pinch", "tripod", "precision", "side", "other"]
+
+
+# ----------------------------------------------------------------------------- storage
+def test_npz_writer_is_deterministic(tmp_path: Path) -> None:
+    cols = {"a": np.arange(5, dtype=np.float32), "s": np.array(["x", "yy"], dtype="<U8"),
+            "meta_json": gs.meta_array({"k": 1})}  # fmt: skip
+    gs.write_npz_atomic(tmp_path / "a.npz", cols)
+    gs.write_npz_atomic(tmp_path / "b.npz", cols)
+    assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
+    back = gs.read_npz(tmp_path / "a.npz")
+    assert back["s"].tolist() == ["x", "yy"] and gs.read_meta(back) == {"k": 1}
+    assert not list(tmp_path.glob(".*tmp"))
+
+
+def test_parse_shard() -> None:
+    assert synth_run.parse_shard("2/5") == ([2], 5)
+    assert synth_run.parse_shard("all/3") == ([0, 1, 2], 3)
+    with pytest.raises(ValueError):
+        synth_run.parse_shard("5/5")
+
+
+# ----------------------------------------------------------------------------- end to end (smoke preset)
+def _small_test_objects(n: int) -> tuple[str, ...]:
+    entries = [e for e in read_catalog_entries(synth_run.DEFAULT_CATALOG_PATH) if e.split == "test"]
+    entries.sort(key=lambda e: (e.num_faces, e.recipe.object_id))
+    return tuple(sorted(e.recipe.object_id for e in entries[:n]))
+
+
+@pytest.fixture(scope="module")
+def smoke_cfg() -> synth_run.SynthConfig:
+    return dataclasses.replace(SYNTH_PRESETS["smoke"][1], split="test", object_ids=_small_test_objects(2),
+                               shard="0/1", progress=False)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def smoke_shard(tmp_path_factory, smoke_cfg) -> Path:
+    out = tmp_path_factory.mktemp("grasps")
+    paths = synth_run.run_synth(dataclasses.replace(smoke_cfg, out=out))
+    assert paths == [gs.shard_path(out, "test", 0, 1)]
+    return paths[0]
+
+
+def test_smoke_writes_a_valid_shard(smoke_shard: Path, smoke_cfg) -> None:
+    arr = gs.read_npz(smoke_shard)
+    k = len(arr["object_id"])
+    assert k >= 1
+    for name, (dt, shape) in gs.GRASP_COLUMNS.items():
+        assert arr[name].shape == (k, *shape), name
+        assert arr[name].dtype == np.dtype(dt), name
+    meta = gs.read_meta(arr)
+    assert meta["seed"] == smoke_cfg.seed and meta["version"] == synth_run.SYNTH_VERSION
+    assert set(arr["object_id"].tolist()) <= set(smoke_cfg.object_ids)
+    assert set(arr["hand_model"].tolist()) == {"default"}
+    assert not (smoke_shard.parent.parent / ".partial" / "test" / "shard_000_of_001").exists()
+
+
+def test_smoke_rerun_skips_and_regenerates_bit_for_bit(
+    smoke_shard: Path, smoke_cfg, tmp_path: Path, monkeypatch
+) -> None:
+    before = smoke_shard.stat().st_mtime_ns
+    calls: list[str] = []
+    real = synth_run.synthesize_object
+    monkeypatch.setattr(synth_run, "synthesize_object", lambda r, c: calls.append(r.object_id) or real(r, c))
+    synth_run.run_synth(dataclasses.replace(smoke_cfg, out=smoke_shard.parent.parent))
+    assert calls == [] and smoke_shard.stat().st_mtime_ns == before
+    fresh = synth_run.run_synth(dataclasses.replace(smoke_cfg, out=tmp_path))[0]
+    assert fresh.read_bytes() == smoke_shard.read_bytes()
+
+
+def test_smoke_resumes_after_interruption(smoke_shard: Path, smoke_cfg, tmp_path: Path, monkeypatch) -> None:
+    real = synth_run.synthesize_object
+    calls: list[str] = []
+
+    def dies_on_second(recipe, cfg):
+        calls.append(recipe.object_id)
+        if len(calls) == 2:
+            raise KeyboardInterrupt("simulated kill")
+        return real(recipe, cfg)
+
+    cfg = dataclasses.replace(smoke_cfg, out=tmp_path)
+    monkeypatch.setattr(synth_run, "synthesize_object", dies_on_second)
+    with pytest.raises(KeyboardInterrupt):
+        synth_run.run_synth(cfg)
+    pdir = gs.partial_dir(tmp_path, "test", 0, 1)
+    assert len(list(pdir.glob("*.npz"))) == 1 and not gs.shard_path(tmp_path, "test", 0, 1).exists()
+    calls.clear()
+    monkeypatch.setattr(synth_run, "synthesize_object", lambda r, c: calls.append(r.object_id) or real(r, c))
+    path = synth_run.run_synth(cfg)[0]
+    assert len(calls) == 1
+    assert path.read_bytes() == smoke_shard.read_bytes()
+    # A resumed shard with other settings is refused instead of mixing checkpoints.
+    pdir.mkdir(parents=True)
+    (pdir / "config.json").write_text("{}")
+    path.unlink()
+    with pytest.raises(RuntimeError, match="other settings"):
+        synth_run.run_synth(cfg)
+
+
+def test_export_format(smoke_shard: Path, hand, tmp_path: Path) -> None:
+    folders = export_split(hand, smoke_shard.parent.parent, "test", tmp_path, limit=1, num_points=256)
+    assert len(folders) == 1
+    z = gs.read_npz(folders[0] / "grasps.npz")
+    k = z["global_orient"].shape[0]
+    assert z["hand_verts"].shape == (k, hand.num_verts, 3) and z["hand_faces"].shape == tuple(hand.faces.shape)
+    assert z["points"].shape == (256, 3) and z["contact"].shape == (k, 256)
+    assert 0.0 <= z["contact"].min() and z["contact"].max() <= 1.0
+    t = {k: torch.as_tensor(z[k]) for k in ("global_orient", "hand_pose", "transl")}
+    ref = hand(t["global_orient"], t["hand_pose"], transl=t["transl"])
+    np.testing.assert_allclose(z["hand_verts"], ref.vertices.numpy(), atol=1e-6)
+    mesh = trimesh.load(folders[0] / "object.obj", process=False)
+    assert mesh.extents.max() < 0.3  # metres
+    again = export_split(hand, smoke_shard.parent.parent, "test", tmp_path / "b", limit=1, num_points=256)
+    assert (again[0] / "grasps.npz").read_bytes() == (folders[0] / "grasps.npz").read_bytes()
+
+
+def test_synth_help_runs() -> None:
+    res = subprocess.run([sys.executable, "-m", "c2g_core.scripts.data", "synth", "default", "--help"],
+                         capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
+    assert res.returncode == 0
+    for opt in ("--split", "--shard", "--seed", "--grasps-per-object", "--hands-per-object", "--iterations",
+                "--limit-objects", "--out", "--workers", "--filter.max-vol-cm3"):
+        assert opt in res.stdout, opt
+
+
+def test_catalog_has_the_split(smoke_cfg) -> None:
+    assert set(smoke_cfg.object_ids) <= {r.object_id for r in read_catalog(synth_run.DEFAULT_CATALOG_PATH)["test"]}
+
+
+def test_optim_config_defaults_follow_the_lessons() -> None:
+    c = OptimConfig()
+    assert c.temperature == 5.0 and c.contact_redraw <= 0.1 and synth_run.SynthConfig().iterations >= 800
