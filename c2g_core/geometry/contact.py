@@ -75,5 +75,5 @@ def compute_contact_map(
     Returns:
         ``1 - tanh(100 d)`` per object point, differentiable w.r.t. points and hand vertices.
     """
-    ref = hand_verts if vert_ids is None else hand_verts[:, vert_ids]
+    ref = hand_verts if vert_ids is None else hand_verts.index_select(1, vert_ids.reshape(-1))
     return contact_from_distance(nearest_points(points, ref, max_block=max_block).dists)

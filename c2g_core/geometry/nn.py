@@ -1,20 +1,25 @@
 """Memory-bounded nearest neighbours between batched point sets (torch).
 
-The search runs without autograd in chunks of query points, so that no distance block has more
-than ``max_block`` entries; the distances are then recomputed from the gathered neighbours, so
-gradients flow to both point sets (the neighbour choice itself is piecewise constant).
+The search runs without autograd: on the CPU with a KD-tree per batch element (scipy), otherwise in chunks of
+query points so that no distance block has more than ``max_block`` entries. The distances are then recomputed
+from the gathered neighbours, so gradients flow to both point sets (the neighbour choice itself is piecewise
+constant).
 """
 
 from __future__ import annotations
 
 from typing import NamedTuple
 
+import numpy as np
 import torch
+from scipy.spatial import cKDTree
 from jaxtyping import Float, Int
 from torch import Tensor
 
 DEFAULT_MAX_BLOCK = 1 << 24
 """Default largest number of entries in one ``batch x chunk x num_ref`` distance block (64 MB at float32)."""
+KDTREE_MIN_PAIRS = 1 << 16
+"""On the CPU, searches with at least this many query x reference pairs per batch element use a KD-tree."""
 
 
 class NearestResult(NamedTuple):
@@ -47,10 +52,11 @@ def _sq_dists(q: Tensor, r: Tensor, r2: Tensor) -> Tensor:
 
 def gather_points(ref: Tensor, idx: Tensor) -> Tensor:
     """Gather ``ref[b, idx[b, ...]]``: ref (B, M, D), idx (B, ...) of ints -> (B, ..., D)."""
-    b = ref.shape[0]
-    flat = idx.reshape(b, -1)
-    out = torch.gather(ref, 1, flat[..., None].expand(-1, -1, ref.shape[-1]))
-    return out.reshape(*idx.shape, ref.shape[-1])
+    b, m, d = ref.shape
+    # One flat index_select: much faster on the CPU than torch.gather or advanced indexing, forward and backward.
+    offsets = torch.arange(b, device=idx.device).reshape(b, *([1] * (idx.ndim - 1))) * m
+    out = ref.reshape(b * m, d).index_select(0, (idx + offsets).reshape(-1))
+    return out.reshape(*idx.shape, d)
 
 
 def knn(
@@ -76,6 +82,9 @@ def knn(
         raise ValueError(f"k must be in [1, {ref.shape[1]}], got {k}")
     batch, num_query = query.shape[:2]
     chunk = _chunk_size(batch, ref.shape[1], max_block)
+    if query.device.type == "cpu" and num_query * ref.shape[1] >= KDTREE_MIN_PAIRS:
+        idx = _kdtree_indices(query.detach(), ref.detach(), k)
+        return _refine_distances(query, ref, idx, k)
     with torch.no_grad():
         q_d, r_d = query.detach(), ref.detach()
         r2 = (r_d * r_d).sum(-1)[:, None, :]  # (B, 1, M)
@@ -87,9 +96,25 @@ def knn(
             else:
                 parts.append(d2.topk(k, dim=-1, largest=False, sorted=True).indices)
         idx = torch.cat(parts, dim=1) if parts else torch.zeros(batch, 0, k, dtype=torch.long, device=query.device)
+    return _refine_distances(query, ref, idx, k)
+
+
+def _kdtree_indices(query: Tensor, ref: Tensor, k: int) -> Tensor:
+    """Indices (B, N, k) of the ``k`` nearest reference points, one scipy KD-tree per batch element."""
+    q = query.to(torch.float64).numpy()
+    r = ref.to(torch.float64).numpy()
+    out = np.empty((q.shape[0], q.shape[1], k), dtype=np.int64)
+    for b in range(q.shape[0]):
+        _, ids = cKDTree(r[b]).query(q[b], k=k)
+        out[b] = np.asarray(ids).reshape(q.shape[1], k)
+    return torch.from_numpy(out)
+
+
+def _refine_distances(query: Tensor, ref: Tensor, idx: Tensor, k: int) -> KnnResult:
+    """Differentiable distances to the chosen neighbours, sorted ascending."""
     nn_pts = gather_points(ref, idx)  # (B, N, k, 3)
     dists = torch.linalg.vector_norm(query[:, :, None, :] - nn_pts, dim=-1)  # (B, N, k)
-    if k > 1:  # the expansion may misorder near-ties; sort by the exact distances
+    if k > 1:  # the search may misorder near-ties; sort by the exact distances
         order = dists.detach().argsort(dim=-1)
         dists, idx = dists.gather(-1, order), idx.gather(-1, order)
     return KnnResult(dists=dists, idx=idx)

@@ -23,7 +23,8 @@ def face_normals(
     Returns:
         Face normals, in the frame of ``verts``.
     """
-    v0, v1, v2 = verts[:, faces[:, 0]], verts[:, faces[:, 1]], verts[:, faces[:, 2]]  # (B, F, 3)
+    # index_select, not verts[:, idx]: advanced indexing of this size is far slower on the CPU.
+    v0, v1, v2 = (verts.index_select(1, faces[:, k].contiguous()) for k in range(3))  # (B, F, 3)
     n = torch.linalg.cross(v1 - v0, v2 - v0, dim=-1)
     return torch.nn.functional.normalize(n, dim=-1, eps=_EPS) if unit else n
 

@@ -26,7 +26,7 @@ import numpy as np
 import trimesh
 from jaxtyping import Float, Int
 
-from c2g_core.geometry.repair import clean_mesh, repair_mesh
+from c2g_core.geometry.repair import clean_mesh, decimate_mesh, repair_mesh
 from c2g_core.geometry.sampling import sample_surface_points
 
 logger = logging.getLogger(__name__)
@@ -40,6 +40,10 @@ SUPPORTED_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb")
 _UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 _LARGE_EXTENT_M = 1.0
 _SMALL_EXTENT_M = 0.01
+_MERGE_TOL = 1e-8  # trimesh's vertex-merge tolerance (file units): smaller meshes collapse to a point
+
+MAX_FACES = 200_000
+"""Larger meshes are decimated to this many faces (bounds the memory and time of repair, SDFs and the viewer)."""
 
 
 class ObjectLoadError(ValueError):
@@ -48,6 +52,10 @@ class ObjectLoadError(ValueError):
 
 class ObjectScaleWarning(UserWarning):
     """Warned when an object's size suggests the wrong units (too large or tiny for a hand)."""
+
+
+class ObjectRepairWarning(UserWarning):
+    """Warned when the loaded geometry differs from the file's: holes capped, parts unioned or faces decimated."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,7 +85,7 @@ class ObjectMesh:
     watertight: bool
     """Whether ``vertices``/``faces`` form a closed, consistently wound volume."""
     repaired: bool
-    """Whether holes were capped, bodies unioned or the convex hull was used."""
+    """Whether holes were capped, bodies unioned, faces decimated or the convex hull was used."""
 
     @property
     def extents(self) -> Float[np.ndarray, "3"]:
@@ -186,6 +194,7 @@ def make_object_mesh(
     num_points: int = 2048,
     seed: int = 0,
     source_path: str | None = None,
+    max_faces: int = MAX_FACES,
 ) -> ObjectMesh:
     """Clean, repair, scale, centre and sample a mesh given in file units.
 
@@ -196,22 +205,52 @@ def make_object_mesh(
         num_points: Number of surface samples.
         seed: Sampling seed.
         source_path: Recorded in the result.
+        max_faces: Meshes with more faces are decimated to this many (with an ``ObjectRepairWarning``).
 
     Returns:
         The ``ObjectMesh``.
 
     Raises:
-        ObjectLoadError: If nothing usable is left after cleaning.
+        ObjectLoadError: If nothing usable is left after cleaning, or the repair fails.
     """
     label = source_path or name
     cleaned = clean_mesh(mesh)
     if len(cleaned.faces) == 0:
+        raw = np.asarray(mesh.vertices, dtype=np.float64)
+        raw = raw[np.all(np.isfinite(raw), axis=1)]
+        size = float(np.ptp(raw, axis=0).max()) if len(raw) else 0.0
+        if 0.0 < size < 100 * _MERGE_TOL:
+            raise ObjectLoadError(
+                f"{label}: the mesh is only {size:.3g} file units across, below the vertex-merge tolerance "
+                f"({_MERGE_TOL:g}), so every triangle collapses. Re-export it in larger units (e.g. millimetres) "
+                "and pass units='mm'."
+            )
         raise ObjectLoadError(
             f"{label}: no valid faces after removing non-finite and degenerate triangles. Check the file's vertex data."
         )
-    cleaned = trimesh.Trimesh(cleaned.vertices * scale, cleaned.faces, process=False)
-    _check_size(label, np.ptp(cleaned.vertices, axis=0))
-    result = repair_mesh(cleaned, name=label)
+    num_faces_in = len(cleaned.faces)
+    scaled = np.asarray(cleaned.vertices, dtype=np.float64) * scale
+    extents = np.ptp(scaled, axis=0)
+    if not (np.isfinite(scaled).all() and np.isfinite(extents).all()):
+        raise ObjectLoadError(f"{label}: the coordinates overflow to infinity (after scaling by {scale:g}).")
+    _check_size(label, extents)
+    try:  # third-party geometry code (trimesh, qhull, manifold3d) raises many error types on hostile input
+        cleaned, decimation = decimate_mesh(trimesh.Trimesh(scaled, cleaned.faces, process=False), max_faces)
+        result = repair_mesh(cleaned, name=label)
+    except Exception as err:
+        raise ObjectLoadError(
+            f"{label}: could not repair the mesh ({type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"
+            "). Check it, or close it in Blender/MeshLab."
+        ) from err
+    changes = [s for s in result.steps if s != "convex hull"]  # the convex-hull fallback warns by itself
+    if decimation is not None:
+        changes.insert(0, f"decimated {num_faces_in} to {len(cleaned.faces)} faces ({decimation})")
+    if changes:
+        warnings.warn(
+            f"{label}: the loaded geometry differs from the file: {'; '.join(changes)}.",
+            ObjectRepairWarning,
+            stacklevel=2,
+        )
     vertices = np.array(result.mesh.vertices, dtype=np.float64)  # plain ndarray, not TrackedArray
     faces = np.array(result.mesh.faces, dtype=np.int64)
     centre = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))  # bounding-box centre, metres
@@ -236,7 +275,7 @@ def make_object_mesh(
         scale=float(scale),
         source_path=source_path,
         watertight=result.watertight,
-        repaired=result.repaired,
+        repaired=result.repaired or decimation is not None,
     )
 
 

@@ -9,6 +9,10 @@ The steps, in order (each only when needed):
    around the loop's centroid; if it has several closed parts, merge them into one volume with a
    manifold3d union (this removes overlaps, e.g. a mug handle that pierces the body); if it is
    still not watertight, fall back to the convex hull with a warning.
+
+``decimate_mesh`` bounds the size of very large inputs (run between cleaning and repair): a closed,
+consistently wound mesh is simplified with manifold3d (which keeps it closed); anything else is
+decimated by vertex clustering on a uniform grid, and the repair steps then close it.
 """
 
 from __future__ import annotations
@@ -78,6 +82,70 @@ def clean_mesh(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     out = trimesh.Trimesh(vertices, faces, process=False)
     out.remove_unreferenced_vertices()
     return out
+
+
+def _simplify_manifold(mesh: trimesh.Trimesh, max_faces: int) -> trimesh.Trimesh | None:
+    """Simplify a closed, oriented mesh with manifold3d, growing the tolerance until it fits; None if not manifold."""
+    import manifold3d  # noqa: PLC0415 - a dependency of trimesh's boolean engine, only needed here
+
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    man = manifold3d.Manifold(
+        manifold3d.Mesh64(vert_properties=vertices, tri_verts=np.asarray(mesh.faces, dtype=np.uint64))
+    )
+    if man.status() != manifold3d.Error.NoError or man.is_empty():
+        return None
+    diag = float(np.linalg.norm(np.ptp(vertices, axis=0)))
+    tol = 1e-5 * diag
+    for _ in range(24):
+        simplified = man.simplify(tol)
+        if simplified.num_tri() <= max_faces:
+            out = simplified.to_mesh64()
+            faces = np.asarray(out.tri_verts, dtype=np.int64)
+            return trimesh.Trimesh(np.asarray(out.vert_properties, dtype=np.float64)[:, :3], faces, process=False)
+        tol *= 2.0
+    return None
+
+
+def _cluster_vertices(mesh: trimesh.Trimesh, max_faces: int) -> trimesh.Trimesh:
+    """Vertex-clustering decimation: snap vertices to a uniform grid sized for ``max_faces``, then clean."""
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    lo, extent = vertices.min(axis=0), np.maximum(np.ptp(vertices, axis=0), 1e-300)
+    # A closed surface on an n^3 grid has about 4 n^2 triangles after clustering.
+    cells = max(2, int(np.sqrt(max_faces / 4.0)))
+    while True:
+        cell = float(extent.max()) / cells
+        keys = np.floor((vertices - lo) / cell).astype(np.int64)
+        _, cluster = np.unique(keys, axis=0, return_inverse=True)
+        cluster = cluster.reshape(-1)
+        counts = np.bincount(cluster)
+        centres = np.stack([np.bincount(cluster, weights=vertices[:, d]) for d in range(3)], axis=1) / counts[:, None]
+        out = clean_mesh(trimesh.Trimesh(centres, cluster[faces], process=False))
+        if len(out.faces) <= max_faces or cells <= 2:
+            return out
+        cells = max(2, int(cells * 0.7))
+
+
+def decimate_mesh(mesh: trimesh.Trimesh, max_faces: int) -> tuple[trimesh.Trimesh, str | None]:
+    """Reduce a cleaned mesh to at most ``max_faces`` triangles (returned unchanged if it already fits).
+
+    Args:
+        mesh: Output of ``clean_mesh`` (not modified).
+        max_faces: Face budget.
+
+    Returns:
+        ``(mesh, method)`` with ``method`` None (unchanged), ``"manifold simplify"`` or ``"vertex clustering"``.
+    """
+    if len(mesh.faces) <= max_faces:
+        return mesh, None
+    try:
+        simplified = _simplify_manifold(mesh, max_faces)
+    except Exception as err:  # manifold3d raises several error types on bad input
+        logger.info("manifold simplify failed: %s", err)
+        simplified = None
+    if simplified is not None and len(simplified.faces) > 0:
+        return clean_mesh(simplified), "manifold simplify"
+    return _cluster_vertices(mesh, max_faces), "vertex clustering"
 
 
 def _boundary_loops(faces: np.ndarray) -> list[list[int]]:

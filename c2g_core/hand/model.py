@@ -188,7 +188,7 @@ class HandModel(torch.nn.Module):
             top = torch.cat([g[..., :3, :3], (g[..., :3, 3] + transl[:, None, :])[..., None]], dim=-1)
             g = torch.cat([top, g[..., 3:, :]], dim=-2)
         joints = g[..., :3, 3]
-        keypoints = torch.cat([joints, verts[:, self.tip_ids]], dim=1)
+        keypoints = torch.cat([joints, verts.index_select(1, self.tip_ids)], dim=1)
         return HandOutput(vertices=verts, joints=joints, keypoints=keypoints, joint_transforms=g)
 
     def joint_limit_penalty(self, full_hand_pose: Float[Tensor, "batch 45"]) -> Float[Tensor, " batch"]:

@@ -67,3 +67,22 @@ def test_bad_shapes_raise() -> None:
         nearest_points(torch.zeros(2, 3, 3), torch.zeros(1, 4, 3))
     with pytest.raises(ValueError):
         knn(torch.zeros(1, 3, 3), torch.zeros(1, 4, 3), k=5)
+
+
+def test_kdtree_path_matches_blocked_search() -> None:
+    from c2g_core.geometry import nn as nn_mod
+
+    g = torch.Generator().manual_seed(3)
+    q = torch.randn(2, 700, 3, generator=g, dtype=torch.float64, requires_grad=True)
+    r = torch.randn(2, 300, 3, generator=g, dtype=torch.float64, requires_grad=True)
+    assert q.shape[1] * r.shape[1] >= nn_mod.KDTREE_MIN_PAIRS  # the KD-tree path
+    fast = nn_mod.knn(q, r, 3)
+    old, nn_mod.KDTREE_MIN_PAIRS = nn_mod.KDTREE_MIN_PAIRS, 1 << 62
+    try:
+        slow = nn_mod.knn(q, r, 3)
+    finally:
+        nn_mod.KDTREE_MIN_PAIRS = old
+    assert torch.equal(fast.idx, slow.idx)
+    torch.testing.assert_close(fast.dists, slow.dists)
+    (gq,) = torch.autograd.grad(fast.dists.sum(), q)
+    assert torch.isfinite(gq).all()
