@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import torch
 
-from c2g_core.refine import BLOCK_NAMES, SELECTION_PRESETS, parameter_masks, select_blocks
 from c2g_core.hand.topology import FINGER_PARTS, finger_pose_slice
+from c2g_core.refine import BLOCK_NAMES, SELECTION_PRESETS, parameter_masks, select_blocks
 
 PAPER = SELECTION_PRESETS["paper"][1]
 OFFICIAL = SELECTION_PRESETS["official"][1]

@@ -113,7 +113,7 @@ def test_grasp_training_mixes_reconstructed_maps(tmp_path, data):
 
 def test_cli_help_and_smoke(tmp_path):
     run = lambda *a: subprocess.run([sys.executable, "-m", "c2g_core.scripts.train", *a],  # noqa: E731
-                                    capture_output=True, text=True, timeout=120)  # fmt: skip
+                                    capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
     r = run("--help")
     assert r.returncode == 0 and "contact" in r.stdout and "param2mesh" in r.stdout
     r = run("grasp", "cpu", "--help")
