@@ -1,0 +1,3 @@
+"""Soak and stress runs: never collected by the default ``pytest`` run (run the scripts here directly)."""
+
+collect_ignore_glob = ["*.py"]
