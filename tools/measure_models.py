@@ -1,0 +1,108 @@
+"""Measure the model-card figures of trained networks on a C2G-Synth split.
+
+    .venv/bin/python tools/measure_models.py --split val --out docs/model_card_metrics.json
+
+ContactCVAE: hard Dice / IoU of the posterior-mean reconstruction against the GT map (prediction ≥ 0.5, GT ≥ 0.4),
+the mean pairwise Dice between samples z ~ N(0, I) of one object (lower = more diverse), and the share of sampled
+contact that lies within 1 cm of a GT contact of any grasp of that object ("graspable regions").
+GraspNet fed the GT contact map, before refinement: mean vertex error (cm), penetration volume (cm³, shell voxels)
+and the share of hands touching the object (a vertex inside or within 5 mm).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import torch
+import tyro
+
+from c2g_core.data.catalog import read_catalog
+from c2g_core.data.datasets import C2GSynthDataset
+from c2g_core.data.objects import make_object_mesh
+from c2g_core.hand import default_hand
+from c2g_core.metrics import grasps_in_contact, measure_penetration
+from c2g_core.pipeline import CHECKPOINT_FILES, DEFAULT_CHECKPOINT_DIR
+from c2g_core.train.checkpoint import load_model
+
+
+@dataclasses.dataclass(frozen=True)
+class Args:
+    split: str = "val"
+    """C2G-Synth split to measure on."""
+    data: Path = Path("assets/data/grasps")
+    """Root of the C2G-Synth shards."""
+    checkpoint: Path = DEFAULT_CHECKPOINT_DIR
+    """Folder of the networks."""
+    num_points: int = 2048
+    """Object points per sample."""
+    samples: int = 8
+    """Prior samples per object for the diversity figure."""
+    max_grasps: int = 400
+    """Measure at most this many grasps."""
+    out: Path | None = None
+    """Write the figures as JSON here."""
+
+
+def _dice(a: np.ndarray, b: np.ndarray) -> float:
+    inter = float((a & b).sum())
+    return (2 * inter + 1e-4) / (float(a.sum() + b.sum()) + 1e-4)
+
+
+def main(args: Args) -> None:
+    hand = default_hand()
+    cvae = load_model(args.checkpoint / CHECKPOINT_FILES["contact"])
+    grasp = load_model(args.checkpoint / CHECKPOINT_FILES["grasp"], hand=hand)
+    ds = C2GSynthDataset(args.split, root=args.data, hand=hand, num_points=args.num_points)
+    n = min(len(ds), args.max_grasps)
+    idx = np.linspace(0, len(ds) - 1, n).astype(int)
+    by_object: dict[str, list[int]] = defaultdict(list)
+    for i in idx:
+        by_object[ds.object_id(int(i))].append(int(i))
+    recipes = {r.object_id: r for rs in read_catalog("assets/data/objects.json").values() for r in rs}
+    rec_dice, rec_iou, pair_dice, on_gt, vert_err, vols, touch = [], [], [], [], [], [], []
+    g = torch.Generator().manual_seed(0)
+    for oid, ids in by_object.items():
+        samples = [ds[i] for i in ids]
+        pts = torch.as_tensor(np.stack([s.points for s in samples]))
+        gt = torch.as_tensor(np.stack([s.contact for s in samples]))
+        with torch.no_grad():
+            mu, _ = cvae.encode(pts, gt)
+            rec = (cvae.decode(pts, mu) >= 0.5).numpy()
+            smp = (cvae.sample(pts[:1], args.samples, generator=g)[0] >= 0.5).numpy()
+            pred = grasp(pts, gt)
+        gtb = (gt >= 0.4).numpy()
+        for r, t in zip(rec, gtb):
+            rec_dice.append(_dice(r, t))
+            rec_iou.append((float((r & t).sum()) + 1e-4) / (float((r | t).sum()) + 1e-4))
+        pair_dice += [_dice(smp[a], smp[b]) for a in range(len(smp)) for b in range(a + 1, len(smp))]
+        any_gt = gtb.any(0)
+        p0 = pts[0].numpy()
+        near_gt = np.linalg.norm(p0[:, None] - p0[any_gt][None], axis=-1).min(1) < 0.01 if any_gt.any() else None
+        if near_gt is not None and smp.any():
+            on_gt.append(float(near_gt[smp.any(0)].mean()))
+        gt_verts = torch.as_tensor(np.stack([s.hand_verts for s in samples]))
+        vert_err += (100 * (pred.vertices - gt_verts).norm(dim=-1).mean(-1)).tolist()
+        mesh = make_object_mesh(recipes[oid])
+        obj = (np.asarray(mesh.vertices), np.asarray(mesh.faces))
+        vols += measure_penetration(obj, pred.vertices.numpy(), hand.faces.numpy()).vol_cm3.tolist()
+        touch += grasps_in_contact(obj, pred.vertices.numpy()).tolist()
+    figures = {
+        "split": args.split, "grasps": int(n), "objects": len(by_object),
+        "contact_rec_dice": float(np.mean(rec_dice)), "contact_rec_iou": float(np.mean(rec_iou)),
+        "contact_sample_pairwise_dice": float(np.mean(pair_dice)) if pair_dice else None,
+        "contact_samples_near_gt_contact": float(np.mean(on_gt)) if on_gt else None,
+        "graspnet_gt_contact_vertex_err_cm": float(np.mean(vert_err)),
+        "graspnet_gt_contact_vol_cm3": float(np.mean(vols)),
+        "graspnet_gt_contact_touch_pct": 100.0 * float(np.mean(touch)),
+    }  # fmt: skip
+    print(json.dumps(figures, indent=2))
+    if args.out is not None:
+        args.out.write_text(json.dumps(figures, indent=2))
+
+
+if __name__ == "__main__":
+    main(tyro.cli(Args))

@@ -1,0 +1,63 @@
+"""Screenshot the c2g-viz page with the shipped weights in headless Chromium (for the README).
+
+    .venv/bin/python tools/screenshot_viewer.py --object mug --out docs/images/viewer.png
+
+Needs Debian's chromium and the playwright Python package (no browser download).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+import tyro
+import viser
+
+from c2g_core.geometry import load_object
+from c2g_core.pipeline import GraspEngine
+from c2g_viz.app import ViewerApp
+from c2g_viz.session import SessionConfig
+
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync",
+         "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class Args:
+    object: str = "mug"
+    """Object to show."""
+    out: Path = Path("docs/images/viewer.png")
+    """Where to write the PNG."""
+    alpha: float = 0.35
+    """Position of the "A → B" slider in the shot."""
+    width: int = 1280
+    """Viewport width, pixels."""
+    height: int = 800
+    """Viewport height, pixels."""
+
+
+def main(args: Args) -> None:
+    from playwright.sync_api import sync_playwright
+
+    engine = GraspEngine.from_pretrained()
+    obj = load_object(args.object)
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    app = ViewerApp(server, engine, obj, obj.name, SessionConfig(prefetch=False), shadows=True)
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path="/usr/bin/chromium", headless=True, args=FLAGS)
+        page = browser.new_context(viewport={"width": args.width, "height": args.height}).new_page()
+        page.goto(f"http://127.0.0.1:{server.get_port()}/?fixedDpr=1")
+        session = app.wait_for_session(timeout=120)
+        page.locator(f'[id="{session.panel.gui_alpha._impl.uuid}"]').wait_for(timeout=60_000)
+        session.panel.gui_alpha.value = args.alpha
+        time.sleep(4.0)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(args.out))
+        browser.close()
+    server.stop()
+
+
+if __name__ == "__main__":
+    main(tyro.cli(Args))
