@@ -89,9 +89,14 @@ class GraspEngine:
         directory = Path(checkpoint_dir) if checkpoint_dir is not None else DEFAULT_CHECKPOINT_DIR
         missing = [f for k, f in CHECKPOINT_FILES.items() if k != "param2mesh" and not (directory / f).is_file()]
         if missing:
+            pickles = sorted(p.name for p in directory.glob("*") if p.suffix in (".pt", ".pth", ".ckpt", ".pkl"))
+            hint = (f" The folder holds pickle checkpoints {pickles}, which c2g never loads: convert them once with "
+                    "safetensors (`safetensors.torch.save_file(torch.load(PATH), OUT.safetensors)` in an environment "
+                    "you trust) and keep the config beside them." if pickles else "")  # fmt: skip
             raise FileNotFoundError(
                 f"no trained weights in '{directory}' (missing {missing}). Train them with `c2g train contact` and "
                 "`c2g train grasp`, or pass --checkpoint DIR holding contact_cvae.safetensors and graspnet.safetensors."
+                + hint
             )
         hand = hand if hand is not None else default_hand()
         cvae = load_model(directory / CHECKPOINT_FILES["contact"])

@@ -153,8 +153,9 @@ def test_engine_from_a_folder_of_pt_files_is_refused(tmp_path) -> None:
     marker = tmp_path / "pwned"
     for name in ("contact_cvae.pt", "graspnet.pt"):
         _torch_pickle(tmp_path / name, marker)
-    with pytest.raises(FileNotFoundError, match="contact_cvae.safetensors"):
+    with pytest.raises(FileNotFoundError, match="contact_cvae.safetensors") as err:
         GraspEngine.from_pretrained(tmp_path)
+    assert "never loads" in str(err.value) and "convert" in str(err.value)
     with pytest.raises((FileNotFoundError, ckpt.UnsafeCheckpointError)):
         GraspEngine.from_pretrained(tmp_path / "contact_cvae.pt")  # a file instead of the folder
     assert not marker.exists()
