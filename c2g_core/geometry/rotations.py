@@ -32,9 +32,9 @@ def axis_angle_to_matrix(aa: Float[Tensor, "*batch 3"]) -> Float[Tensor, "*batch
     theta = theta2_safe.sqrt()
     a = torch.where(small, 1.0 - theta2 / 6.0, torch.sin(theta) / theta)
     b = torch.where(small, 0.5 - theta2 / 24.0, (1.0 - torch.cos(theta)) / theta2_safe)
-    k = skew(aa)
-    eye = torch.eye(3, dtype=aa.dtype, device=aa.device).expand_as(k)
-    return eye + a * k + b * (k @ k)
+    # [aa]_x² = aa·aaᵀ − θ²·I, so R = (1 − b·θ²)·I + a·[aa]_x + b·aa·aaᵀ (no 3×3 matmul).
+    eye = torch.eye(3, dtype=aa.dtype, device=aa.device)
+    return (1.0 - b * theta2) * eye + a * skew(aa) + b * (aa[..., :, None] * aa[..., None, :])
 
 
 def matrix_to_axis_angle(rot: Float[Tensor, "*batch 3 3"]) -> Float[Tensor, "*batch 3"]:

@@ -1,4 +1,10 @@
-"""Linear blend skinning and forward kinematics, exactly as MANO (pure functions)."""
+"""Linear blend skinning and forward kinematics, exactly as MANO (pure functions).
+
+The arithmetic is MANO's; the layout is chosen for a CPU. Every per-vertex product is written element-wise
+(never as millions of 3×3 batched matmuls), shape and pose blend shapes are single matrix products, the joint
+regressor is applied to the blend-shape basis instead of the posed vertices (linear, so identical), and the
+kinematic chain is composed one tree level at a time (three products for MANO's 15 finger joints).
+"""
 
 from __future__ import annotations
 
@@ -9,68 +15,157 @@ from torch import Tensor
 from c2g_core.hand.topology import kinematic_levels
 
 
+def _compose(r_a: Tensor, r_b: Tensor) -> Tensor:
+    """``r_a @ r_b`` for stacks of 3×3 matrices, element-wise (faster than bmm for tiny matrices on CPU)."""
+    return (r_a[..., :, :, None] * r_b[..., None, :, :]).sum(-2)
+
+
+def _apply(r: Tensor, x: Tensor) -> Tensor:
+    """``r @ x`` for stacks of 3×3 matrices and 3-vectors, element-wise."""
+    return (r * x[..., None, :]).sum(-1)
+
+
+def forward_kinematics_rt(
+    rotmats: Float[Tensor, "batch joints 3 3"],
+    joints_rest: Float[Tensor, "batch joints 3"],
+    parents: tuple[int, ...],
+) -> tuple[Float[Tensor, "batch joints 3 3"], Float[Tensor, "batch joints 3"]]:
+    """World rotation and position of every joint: ``G_j = G_parent · [R_j | J_j − J_parent]``."""
+    n = rotmats.shape[1]
+    rot: list[Tensor | None] = [None] * n
+    pos: list[Tensor | None] = [None] * n
+    for level in kinematic_levels(parents):
+        idx = torch.tensor(level, device=rotmats.device)
+        if parents[level[0]] < 0:
+            r, t = rotmats.index_select(1, idx), joints_rest.index_select(1, idx)
+        else:
+            pidx = [parents[j] for j in level]
+            r_par = torch.stack([rot[p] for p in pidx], dim=1)  # type: ignore[misc]
+            t_par = torch.stack([pos[p] for p in pidx], dim=1)  # type: ignore[misc]
+            rel = joints_rest.index_select(1, idx) - joints_rest.index_select(1, torch.tensor(pidx, device=idx.device))
+            r = _compose(r_par, rotmats.index_select(1, idx))
+            t = _apply(r_par, rel) + t_par
+        for k, j in enumerate(level):
+            rot[j], pos[j] = r[:, k], t[:, k]
+    return torch.stack(rot, dim=1), torch.stack(pos, dim=1)  # type: ignore[arg-type]
+
+
+def to_homogeneous(rot: Float[Tensor, "*batch 3 3"], pos: Float[Tensor, "*batch 3"]) -> Float[Tensor, "*batch 4 4"]:
+    """Stack a rotation and a translation into 4×4 rigid transforms."""
+    top = torch.cat([rot, pos[..., None]], dim=-1)
+    bottom = torch.zeros_like(top[..., :1, :])
+    bottom[..., 0, 3] = 1.0
+    return torch.cat([top, bottom], dim=-2)
+
+
 def forward_kinematics(
     rotmats: Float[Tensor, "batch joints 3 3"],
     joints_rest: Float[Tensor, "batch joints 3"],
     parents: tuple[int, ...],
 ) -> Float[Tensor, "batch joints 4 4"]:
-    """Compose local joint rotations into world transforms ``G_j = G_parent · [R_j | J_j − J_parent]``.
+    """:func:`forward_kinematics_rt` as (B, J, 4, 4) transforms in the hand's (un-translated) frame."""
+    return to_homogeneous(*forward_kinematics_rt(rotmats, joints_rest, parents))
 
-    Returns:
-        (B, J, 4, 4) transforms of each joint frame in the hand's (un-translated) frame.
+
+def planar_blend_basis(
+    shapedirs: Float[Tensor, "num_verts 3 num_betas"], posedirs: Float[Tensor, "pose_feats num_verts_x3"]
+) -> Float[Tensor, "num_betas_plus_pose_feats three_num_verts"]:
+    """Shape and pose blend shapes as one (L + 9·(J−1), 3·V) matrix acting on planar vertices (all x, all y, all z).
+
+    Rows ``[:L]`` are the shape directions, rows ``[L:]`` the pose directions (from smplx's (P, V·3) layout).
     """
-    b, n = rotmats.shape[:2]
-    rel = joints_rest.clone()
-    par = torch.tensor([max(p, 0) for p in parents], device=rel.device)
-    rel[:, 1:] = joints_rest[:, 1:] - joints_rest[:, par[1:]]
-    local = torch.zeros(b, n, 4, 4, dtype=rotmats.dtype, device=rotmats.device)
-    local[..., :3, :3] = rotmats
-    local[..., :3, 3] = rel
-    local[..., 3, 3] = 1.0
-    out: list[Tensor | None] = [None] * n
-    for level in kinematic_levels(parents):
-        idx = torch.tensor(level, device=rel.device)
-        if parents[level[0]] < 0:
-            g = local[:, idx]
-        else:
-            pidx = [parents[j] for j in level]
-            g = torch.stack([out[p] for p in pidx], dim=1) @ local[:, idx]  # type: ignore[misc]
-        for k, j in enumerate(level):
-            out[j] = g[:, k]
-    return torch.stack(out, dim=1)  # type: ignore[arg-type]
+    num_verts = shapedirs.shape[0]
+    s_rows = shapedirs.permute(2, 1, 0).reshape(shapedirs.shape[2], 3 * num_verts)
+    p_rows = posedirs.reshape(posedirs.shape[0], num_verts, 3).transpose(1, 2).reshape(posedirs.shape[0], -1)
+    return torch.cat([s_rows, p_rows]).contiguous()
 
 
 def linear_blend_skinning(
     rotmats: Float[Tensor, "batch joints 3 3"],
-    betas: Float[Tensor, "batch num_betas"],
+    betas: Float[Tensor, "batch num_betas"] | None,
+    transl: Float[Tensor, "batch 3"] | None,
     v_template: Float[Tensor, "num_verts 3"],
-    shapedirs: Float[Tensor, "num_verts 3 num_betas"],
-    posedirs: Float[Tensor, "pose_feats num_verts_x3"],
+    blend_basis: Float[Tensor, "num_betas_plus_pose_feats three_num_verts"],
+    j_shapedirs: Float[Tensor, "joints 3 num_betas"],
     j_regressor: Float[Tensor, "joints num_verts"],
     weights: Float[Tensor, "num_verts joints"],
     parents: tuple[int, ...],
-) -> tuple[Float[Tensor, "batch num_verts 3"], Float[Tensor, "batch joints 4 4"]]:
+    *,
+    pose_blendshapes: bool = True,
+) -> tuple[Float[Tensor, "batch num_verts 3"], Float[Tensor, "batch joints 3 3"], Float[Tensor, "batch joints 3"]]:
     """Pose and shape a MANO-layout model.
 
     Args:
         rotmats: local rotation of every joint (root first).
-        posedirs: pose blend shapes as a (9·(J−1), V·3) matrix (smplx layout).
+        betas: shape coefficients; ``None`` is the mean shape (skips the shape blend shapes).
+        transl: translation added to the result; ``None`` for none.
+        blend_basis: :func:`planar_blend_basis` of the model's shape and pose blend shapes.
+        j_shapedirs: ``J_regressor · shapedirs``, the joints' shape directions (linear, so exact).
+        pose_blendshapes: ``False`` skips the pose blend shapes (for models whose ``posedirs`` are all zero).
 
     Returns:
-        vertices (B, V, 3) and the posed joint transforms G (B, J, 4, 4) (rotation and position of each joint).
+        vertices (B, V, 3) and the posed rotation (B, J, 3, 3) and position (B, J, 3) of every joint.
     """
     b = rotmats.shape[0]
-    # Eq. (shape blend shapes): v_shaped = T̄ + S·β.  (B, V, 3)
-    v_shaped = v_template + torch.einsum("bl,vcl->bvc", betas, shapedirs)
-    joints = torch.einsum("jv,bvc->bjc", j_regressor, v_shaped)  # (B, J, 3)
-    # Pose blend shapes on vec(R_1..R_{J-1} − I).  (B, V, 3)
-    eye = torch.eye(3, dtype=rotmats.dtype, device=rotmats.device)
-    pose_feature = (rotmats[:, 1:] - eye).reshape(b, -1)
-    v_posed = v_shaped + (pose_feature @ posedirs).reshape(b, -1, 3)
-    g = forward_kinematics(rotmats, joints, parents)  # (B, J, 4, 4)
-    # Remove the rest joint position: A_j = G_j · [I | −J_j].
-    a = g.clone()
-    a[..., :3, 3] = g[..., :3, 3] - (g[..., :3, :3] @ joints[..., None])[..., 0]
-    t = torch.einsum("vj,bjrc->bvrc", weights, a)  # (B, V, 4, 4)
-    verts = (t[..., :3, :3] @ v_posed[..., None])[..., 0] + t[..., :3, 3]
-    return verts, g
+    num_verts = v_template.shape[0]
+    num_betas = j_shapedirs.shape[2]
+    # Vertices are kept planar, (B, 3·V): every per-vertex operation then runs over contiguous rows of V.
+    # Shape blend shapes v_shaped = T̄ + S·β and joints J(β) = 𝒥·T̄ + (𝒥·S)·β; pose blend shapes on
+    # vec(R_1..R_{J-1} − I); both as one matrix product.
+    joints = (j_regressor @ v_template).expand(b, -1, -1)
+    coeffs, rows = [], []
+    if betas is not None:
+        coeffs.append(betas)
+        joints = joints + torch.einsum("bl,jcl->bjc", betas, j_shapedirs)
+    if pose_blendshapes:
+        eye = torch.eye(3, dtype=rotmats.dtype, device=rotmats.device)
+        coeffs.append((rotmats[:, 1:] - eye).reshape(b, -1))
+    v_flat = v_template.T.reshape(1, -1).expand(b, -1)  # (B, 3·V)
+    if coeffs:
+        basis = blend_basis if betas is not None else blend_basis[num_betas:]
+        basis = basis if pose_blendshapes else basis[:num_betas]
+        v_flat = torch.addmm(v_flat, torch.cat(coeffs, dim=1) if len(coeffs) > 1 else coeffs[0], basis)
+    rot, pos = forward_kinematics_rt(rotmats, joints, parents)
+    # Skinning transforms A_j = G_j · [I | −J_j], blended per vertex (T_v = Σ_j w_vj A_j) one column at a time.
+    offset = pos - _apply(rot, joints)
+    if transl is not None:
+        offset = offset + transl[:, None]
+        pos = pos + transl[:, None]
+    cols = torch.cat([rot, offset[..., None]], dim=-1).permute(0, 3, 2, 1)  # (B, 4, 3, J): A's columns
+    verts = _BlendSkin.apply(cols.contiguous(), v_flat.reshape(b, 3, num_verts), weights)  # (B, 3, V)
+    return verts.transpose(1, 2).contiguous(), rot, pos
+
+
+class _BlendSkin(torch.autograd.Function):
+    """``v' = Σ_k T_k · v_k + T_3`` with ``T = A · Wᵀ``: the per-vertex blend of the joints' 3×4 transforms.
+
+    Written out by hand because autograd's version of these few lines allocates and copies several (B, 4, 3, V)
+    temporaries; this one does one matrix product each way and otherwise works in place. Inputs: ``cols``
+    (B, 4, 3, J), the columns of every joint's [R | t]; ``verts`` (B, 3, V), planar rest-pose vertices;
+    ``weights`` (V, J), a constant.
+    """
+
+    @staticmethod
+    def forward(ctx, cols: Tensor, verts: Tensor, weights: Tensor) -> Tensor:  # type: ignore[override]
+        b, _, _, n_j = cols.shape
+        t = (cols.reshape(-1, n_j) @ weights.T.contiguous()).reshape(b, 4, 3, -1)  # (B, 4, 3, V)
+        out = t[:, 3].clone()
+        for k in range(3):
+            out.addcmul_(t[:, k], verts[:, k : k + 1])
+        ctx.save_for_backward(t, verts, weights)
+        return out
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, grad: Tensor) -> tuple[Tensor | None, Tensor | None, None]:  # type: ignore[override]
+        t, verts, weights = ctx.saved_tensors
+        grad_cols = grad_verts = None
+        if ctx.needs_input_grad[0]:
+            grad_t = torch.empty_like(t)
+            for k in range(3):
+                torch.mul(grad, verts[:, k : k + 1], out=grad_t[:, k])
+            grad_t[:, 3] = grad
+            grad_cols = (grad_t.reshape(-1, t.shape[-1]) @ weights).reshape(*t.shape[:3], -1)
+        if ctx.needs_input_grad[1]:
+            grad_verts = torch.stack([(grad * t[:, k]).sum(1) for k in range(3)], dim=1)
+        return grad_cols, grad_verts, None

@@ -12,7 +12,7 @@ from torch import Tensor
 
 from c2g_core.geometry.rotations import axis_angle_to_matrix
 from c2g_core.hand import anatomy
-from c2g_core.hand.lbs import linear_blend_skinning
+from c2g_core.hand.lbs import linear_blend_skinning, planar_blend_basis, to_homogeneous
 from c2g_core.hand.topology import (
     NUM_JOINTS,
     PARENTS,
@@ -111,6 +111,10 @@ class HandModel(torch.nn.Module):
         mean = np.zeros(45) if flat_hand_mean else np.asarray(data["hands_mean"], dtype=np.float64)
         self.register_buffer("hands_mean", f32(mean))
         self.has_pose_blendshapes = bool(np.any(posedirs != 0))
+        # Derived layouts for the skinning kernel (not saved in state dicts; rebuilt from the buffers above).
+        self.register_buffer("blend_basis", planar_blend_basis(self.shapedirs, self.posedirs), persistent=False)
+        self.register_buffer("j_shapedirs", torch.einsum("jv,vcl->jcl", self.j_regressor, self.shapedirs),
+                             persistent=False)  # fmt: skip
 
         faces = np.asarray(data["f"], dtype=np.int64)
         self.register_buffer("faces_open", torch.as_tensor(faces))
@@ -174,22 +178,14 @@ class HandModel(torch.nn.Module):
         transl: Float[Tensor, "batch 3"] | None = None,
     ) -> HandOutput:
         """Pose the hand from absolute local joint rotations (root first); ``hands_mean`` is not added."""
-        b = rotmats.shape[0]
         dtype = self.v_template.dtype
-        rotmats = rotmats.to(dtype)
-        if betas is None:
-            betas = torch.zeros(b, 10, dtype=dtype, device=rotmats.device)
-        verts, g = linear_blend_skinning(
-            rotmats, betas.to(dtype), self.v_template, self.shapedirs,
-            self.posedirs, self.j_regressor, self.weights, self.parents,
+        verts, rot, pos = linear_blend_skinning(
+            rotmats.to(dtype), None if betas is None else betas.to(dtype),
+            None if transl is None else transl.to(dtype), self.v_template, self.blend_basis, self.j_shapedirs,
+            self.j_regressor, self.weights, self.parents, pose_blendshapes=self.has_pose_blendshapes,
         )  # fmt: skip
-        if transl is not None:
-            verts = verts + transl[:, None, :]
-            top = torch.cat([g[..., :3, :3], (g[..., :3, 3] + transl[:, None, :])[..., None]], dim=-1)
-            g = torch.cat([top, g[..., 3:, :]], dim=-2)
-        joints = g[..., :3, 3]
-        keypoints = torch.cat([joints, verts.index_select(1, self.tip_ids)], dim=1)
-        return HandOutput(vertices=verts, joints=joints, keypoints=keypoints, joint_transforms=g)
+        keypoints = torch.cat([pos, verts.index_select(1, self.tip_ids)], dim=1)
+        return HandOutput(vertices=verts, joints=pos, keypoints=keypoints, joint_transforms=to_homogeneous(rot, pos))
 
     def joint_limit_penalty(self, full_hand_pose: Float[Tensor, "batch 45"]) -> Float[Tensor, " batch"]:
         """Squared hinge penalty (rad²) of the absolute articulation outside the anatomical limits."""

@@ -39,6 +39,27 @@ def test_matches_smplx(tmp_path, use_pca: bool, flat_hand_mean: bool) -> None:
     torch.testing.assert_close(out.joints, r.joints, atol=1e-5, rtol=0)
 
 
+def test_gradients_match_smplx(tmp_path) -> None:
+    """The hand-written skinning backward gives smplx's gradients for every input."""
+    d = dense(make_synthetic_mano(seed=4))
+    ours = HandModel(d, flat_hand_mean=True).double()
+    ref = smplx.MANO(model_path=str(tmp_path), data_struct=smplx.utils.Struct(**d), use_pca=False,
+                     flat_hand_mean=True, batch_size=4, is_rhand=True, dtype=torch.float64)  # fmt: skip
+    g = torch.Generator().manual_seed(7)
+    inputs = [torch.randn(4, n, generator=g, dtype=torch.float64) * 0.6 for n in (3, 45, 10, 3)]
+    weight = torch.randn(4, 778, 3, generator=g, dtype=torch.float64)
+
+    def grads(forward) -> list[torch.Tensor]:
+        xs = [x.clone().requires_grad_(True) for x in inputs]
+        (forward(*xs) * weight).sum().backward()
+        return [x.grad for x in xs]
+
+    got = grads(lambda go, hp, b, t: ours(go, hp, betas=b, transl=t).vertices)
+    want = grads(lambda go, hp, b, t: ref(global_orient=go, hand_pose=hp, betas=b, transl=t).vertices)
+    for a, b in zip(got, want, strict=True):
+        torch.testing.assert_close(a, b, atol=1e-8, rtol=1e-6)
+
+
 def test_zero_pose_is_template() -> None:
     d = dense(make_synthetic_mano(seed=1))
     hand = HandModel(d, flat_hand_mean=True).double()
