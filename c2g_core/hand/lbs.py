@@ -113,7 +113,7 @@ def linear_blend_skinning(
     # Shape blend shapes v_shaped = T̄ + S·β and joints J(β) = 𝒥·T̄ + (𝒥·S)·β; pose blend shapes on
     # vec(R_1..R_{J-1} − I); both as one matrix product.
     joints = (j_regressor @ v_template).expand(b, -1, -1)
-    coeffs, rows = [], []
+    coeffs: list[Tensor] = []
     if betas is not None:
         coeffs.append(betas)
         joints = joints + torch.einsum("bl,jcl->bjc", betas, j_shapedirs)
@@ -122,9 +122,8 @@ def linear_blend_skinning(
         coeffs.append((rotmats[:, 1:] - eye).reshape(b, -1))
     v_flat = v_template.T.reshape(1, -1).expand(b, -1)  # (B, 3·V)
     if coeffs:
-        basis = blend_basis if betas is not None else blend_basis[num_betas:]
-        basis = basis if pose_blendshapes else basis[:num_betas]
-        v_flat = torch.addmm(v_flat, torch.cat(coeffs, dim=1) if len(coeffs) > 1 else coeffs[0], basis)
+        rows = slice(0 if betas is not None else num_betas, None if pose_blendshapes else num_betas)
+        v_flat = torch.addmm(v_flat, torch.cat(coeffs, dim=1), blend_basis[rows])
     rot, pos = forward_kinematics_rt(rotmats, joints, parents)
     # Skinning transforms A_j = G_j · [I | −J_j], blended per vertex (T_v = Σ_j w_vj A_j) one column at a time.
     offset = pos - _apply(rot, joints)
