@@ -7,6 +7,8 @@ So ``d = 0`` gives 1, 1 cm gives 0.238, 2 cm gives 0.036 and 3 cm gives 0.005.
 
 from __future__ import annotations
 
+import math
+
 import torch
 from jaxtyping import Bool, Float, Int
 from torch import Tensor
@@ -62,6 +64,7 @@ def compute_contact_map(
     hand_verts: Float[Tensor, "batch num_verts 3"],
     vert_ids: Int[Tensor, " num_selected"] | None = None,
     max_block: int = DEFAULT_MAX_BLOCK,
+    cutoff_m: float | None = None,
 ) -> Float[Tensor, "batch num_points"]:
     """Compute the contact value of each object point from its nearest hand vertex.
 
@@ -71,9 +74,19 @@ def compute_contact_map(
         vert_ids: Optional subset of hand vertex ids to measure against (e.g. the contact-prior
             vertices); all vertices when None.
         max_block: Memory bound of the nearest-neighbour search (see ``nearest_points``).
+        cutoff_m: Points farther than this from the hand get contact exactly 0 (a faster search); e.g.
+            :func:`contact_cutoff`, past which :func:`remove_noise` zeroes the value anyway.
 
     Returns:
         ``1 - tanh(100 d)`` per object point, differentiable w.r.t. points and hand vertices.
     """
     ref = hand_verts if vert_ids is None else hand_verts.index_select(1, vert_ids.reshape(-1))
-    return contact_from_distance(nearest_points(points, ref, max_block=max_block).dists)
+    return contact_from_distance(nearest_points(points, ref, max_block=max_block, max_distance=cutoff_m).dists)
+
+
+def contact_cutoff(floor: float = NOISE_FLOOR) -> float:
+    """Distance (metres) from which ``remove_noise(contact_from_distance(d), floor)`` is 0 (1.83 cm for 0.05).
+
+    Padded by 2 µm so that float32 rounding near the threshold cannot keep a value the cut-off drops.
+    """
+    return math.atanh(1.0 - floor) / 100.0 + 2e-6

@@ -35,6 +35,7 @@ def compute_interior(
     hand_faces: Int[Tensor, "num_faces 3"] | None = None,
     hand_normals: Float[Tensor, "batch num_verts 3"] | None = None,
     max_block: int = DEFAULT_MAX_BLOCK,
+    cutoff_m: float | None = None,
 ) -> InteriorResult:
     """Classify object points as inside or outside the hand by the nearest-vertex normal test.
 
@@ -45,6 +46,9 @@ def compute_interior(
             when ``hand_normals`` is not given.
         hand_normals: Outward unit vertex normals; takes precedence over ``hand_faces``.
         max_block: Memory bound of the nearest-neighbour search (see ``nearest_points``).
+        cutoff_m: Points farther than this from every hand vertex are outside (signed distance ``cutoff_m``, a
+            lower bound) without a full search; it must exceed the hand's half-thickness (the default hand's
+            deepest interior point is 2.0 cm from a vertex).
 
     Returns:
         Signed distances (differentiable w.r.t. points and hand vertices), the interior mask and
@@ -56,10 +60,14 @@ def compute_interior(
     if hand_normals is None:
         if hand_faces is None:
             raise ValueError("compute_interior needs hand_faces or hand_normals")
-        hand_normals = vertex_normals(hand_verts, hand_faces)
-    nearest = nearest_points(points, hand_verts, max_block=max_block)
-    v_nn = gather_points(hand_verts, nearest.idx)  # (B, N, 3)
-    n_nn = gather_points(hand_normals, nearest.idx)  # (B, N, 3)
-    side = ((points - v_nn) * n_nn).sum(-1)  # (B, N); < 0 inside
-    signed = torch.sign(side).detach() * nearest.dists
-    return InteriorResult(signed_dists=signed, interior=side < 0, idx=nearest.idx)
+        with torch.no_grad():  # the normals only decide the sign
+            hand_normals = vertex_normals(hand_verts, hand_faces)
+    nearest = nearest_points(points, hand_verts, max_block=max_block, max_distance=cutoff_m)
+    with torch.no_grad():
+        v_nn = gather_points(hand_verts, nearest.idx)  # (B, N, 3)
+        side = ((points - v_nn) * gather_points(hand_normals.detach(), nearest.idx)).sum(-1)  # (B, N); < 0 inside
+        near = torch.isfinite(nearest.dists)
+    signed = torch.sign(side) * nearest.dists
+    if cutoff_m is not None:
+        signed = torch.where(near, signed, cutoff_m)
+    return InteriorResult(signed_dists=signed, interior=(side < 0) & near, idx=nearest.idx)

@@ -99,13 +99,18 @@ def knn(
     return _refine_distances(query, ref, idx, k)
 
 
-def _kdtree_indices(query: Tensor, ref: Tensor, k: int) -> Tensor:
-    """Indices (B, N, k) of the ``k`` nearest reference points, one scipy KD-tree per batch element."""
+def _kdtree_indices(query: Tensor, ref: Tensor, k: int, max_distance: float = np.inf) -> Tensor:
+    """Indices (B, N, k) of the ``k`` nearest reference points, one scipy KD-tree per batch element.
+
+    Points with no reference point within ``max_distance`` get the index ``num_ref``.
+    """
     q = query.to(torch.float64).numpy()
     r = ref.to(torch.float64).numpy()
     out = np.empty((q.shape[0], q.shape[1], k), dtype=np.int64)
     for b in range(q.shape[0]):
-        _, ids = cKDTree(r[b]).query(q[b], k=k)
+        # Unbalanced, non-compact trees build ~1.5x faster and answer as fast for a few thousand points.
+        tree = cKDTree(r[b], balanced_tree=False, compact_nodes=False)
+        _, ids = tree.query(q[b], k=k, distance_upper_bound=max_distance)
         out[b] = np.asarray(ids).reshape(q.shape[1], k)
     return torch.from_numpy(out)
 
@@ -124,6 +129,7 @@ def nearest_points(
     query: Float[Tensor, "batch num_query 3"],
     ref: Float[Tensor, "batch num_ref 3"],
     max_block: int = DEFAULT_MAX_BLOCK,
+    max_distance: float | None = None,
 ) -> NearestResult:
     """Find the nearest point of ``ref`` for every point of ``query`` (unsigned Euclidean).
 
@@ -131,9 +137,21 @@ def nearest_points(
         query: Query points, e.g. object points in the object frame, metres.
         ref: Reference points in the same frame, e.g. hand vertices.
         max_block: Largest number of entries of one temporary ``batch x chunk x num_ref`` block.
+        max_distance: Stop looking this far out: query points with no reference point within it get distance
+            ``inf`` and index 0. A KD-tree search with a bound is several times faster when most points are far.
 
     Returns:
         Distances (differentiable w.r.t. both inputs; zero distance has zero gradient) and indices.
     """
-    res = knn(query, ref, 1, max_block=max_block)
-    return NearestResult(dists=res.dists[..., 0], idx=res.idx[..., 0])
+    if max_distance is None:
+        res = knn(query, ref, 1, max_block=max_block)
+        return NearestResult(dists=res.dists[..., 0], idx=res.idx[..., 0])
+    if query.device.type == "cpu" and query.shape[1] * ref.shape[1] >= KDTREE_MIN_PAIRS:
+        idx = _kdtree_indices(query.detach(), ref.detach(), 1, max_distance)[..., 0]
+        found = idx < ref.shape[1]
+        idx = torch.where(found, idx, torch.zeros_like(idx))
+    else:
+        idx = knn(query.detach(), ref.detach(), 1, max_block=max_block).idx[..., 0]
+    dists = torch.linalg.vector_norm(query - gather_points(ref, idx), dim=-1)
+    far = dists.detach() > max_distance
+    return NearestResult(dists=torch.where(far, torch.full_like(dists, np.inf), dists), idx=torch.where(far, 0, idx))

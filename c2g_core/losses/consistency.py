@@ -7,7 +7,7 @@ from typing import Literal
 from jaxtyping import Float, Int
 from torch import Tensor
 
-from c2g_core.geometry.contact import NOISE_FLOOR, compute_contact_map, remove_noise
+from c2g_core.geometry.contact import NOISE_FLOOR, compute_contact_map, contact_cutoff, remove_noise
 
 
 def contact_consistency_loss(
@@ -17,6 +17,7 @@ def contact_consistency_loss(
     vert_ids: Int[Tensor, " num_selected"] | None = None,
     noise_floor: float = NOISE_FLOOR,
     reduction: Literal["sum", "mean"] = "sum",
+    fast_search: bool = False,
 ) -> Float[Tensor, " batch"]:
     """Squared difference between the input map C' and the map C'' the predicted hand induces.
 
@@ -30,10 +31,14 @@ def contact_consistency_loss(
         vert_ids: Hand vertex ids to measure against (``HandModel.prior_ids``), or None for all.
         noise_floor: C'' values at or below it are zeroed.
         reduction: Over points: ``"sum"`` (the squared norm of the paper) or ``"mean"``.
+        fast_search: Stop the nearest-vertex search at the distance where C'' falls to the noise floor (same
+            value and gradient, several times faster when much of the object is far from the hand).
 
     Returns:
         Per-sample loss.
     """
-    c2 = remove_noise(compute_contact_map(points.float(), hand_verts.float(), vert_ids), noise_floor)
+    c2 = remove_noise(compute_contact_map(
+        points.float(), hand_verts.float(), vert_ids, cutoff_m=contact_cutoff(noise_floor) if fast_search else None
+    ), noise_floor)
     sq = (contact.float() - c2) ** 2
     return sq.sum(-1) if reduction == "sum" else sq.mean(-1)

@@ -40,6 +40,7 @@ def penetration_loss(
     hand_verts: Float[Tensor, "batch num_verts 3"],
     hand_faces: Int[Tensor, "num_faces 3"],
     form: Literal["paper", "code"] = "paper",
+    cutoff_m: float | None = None,
 ) -> Float[Tensor, " batch"]:
     """Penetration of the object into the hand, by the nearest-normal interior test.
 
@@ -48,11 +49,13 @@ def penetration_loss(
         hand_verts: Hand vertices, same frame.
         hand_faces: Closed, outward-wound hand faces (for the vertex normals).
         form: See :func:`penetration_loss_from_interior`.
+        cutoff_m: Object points farther than this from every hand vertex count as outside without a full search
+            (see :func:`~c2g_core.geometry.interior.compute_interior`).
 
     Returns:
         Per-sample loss, differentiable w.r.t. the hand vertices.
     """
-    res = compute_interior(points.float(), hand_verts.float(), hand_faces=hand_faces)
+    res = compute_interior(points.float(), hand_verts.float(), hand_faces=hand_faces, cutoff_m=cutoff_m)
     return penetration_loss_from_interior(res.signed_dists.abs(), res.interior, form)
 
 

@@ -64,6 +64,10 @@ class RefineConfig:
     """Part-selection thresholds (PAP only)."""
     inside_margin_m: float = 0.0
     """A hand vertex counts as penetrating when its SDF is below −margin (metres)."""
+    interior_cutoff_m: float | None = 0.03
+    """Object points farther than this from every hand vertex are outside the hand, without a full search (must
+    exceed the hand's half-thickness: the default hand's deepest interior point is 2.0 cm from a vertex). None
+    searches every point."""
 
 
 def refine_preset(name: str) -> RefineConfig:
@@ -119,24 +123,25 @@ def part_penetration(
 
 def _loss_terms(
     hand: HandModel, params: list[Tensor], init: list[Tensor], points: Tensor, contact: Tensor, sdf: SdfGrid,
-    cfg: RefineConfig,
+    cfg: RefineConfig, record: bool,
 ) -> tuple[dict[str, Tensor], Tensor]:
     go, hp, tr = params
-    out = hand(go, hp, transl=tr)
-    verts = out.vertices
+    verts = hand(go, hp, transl=tr).vertices
+    ids = hand.prior_ids if cfg.consistency_on_prior else None
     terms = {
-        "consistency": contact_consistency_loss(contact, points, verts, hand.prior_ids if cfg.consistency_on_prior
-                                                else None),
-        "penetration": penetration_loss(points, verts, hand.faces, form=cfg.penetration_form),
+        "consistency": contact_consistency_loss(contact, points, verts, ids, fast_search=True),
+        "penetration": penetration_loss(points, verts, hand.faces, cfg.penetration_form, cfg.interior_cutoff_m),
         "regulariser": torch.cat([p - p0 for p, p0 in zip(params, init)], dim=1).square().sum(1).add(1e-12).sqrt(),
-        "hand_in_object": torch.relu(-sdf.query(verts)).sum(1),
     }  # fmt: skip
+    if cfg.w_hand_sdf > 0 or record:  # not in the paper's loss: computed only when weighted or recorded
+        with torch.set_grad_enabled(cfg.w_hand_sdf > 0 and torch.is_grad_enabled()):
+            terms["hand_in_object"] = torch.relu(-sdf.query(verts)).sum(1)
     return terms, verts
 
 
 def _weighted(terms: dict[str, Tensor], cfg: RefineConfig) -> Tensor:
-    return (cfg.w_cst * terms["consistency"] + cfg.w_ptr * terms["penetration"] + cfg.w_reg * terms["regulariser"]
-            + cfg.w_hand_sdf * terms["hand_in_object"])  # fmt: skip
+    total = cfg.w_cst * terms["consistency"] + cfg.w_ptr * terms["penetration"] + cfg.w_reg * terms["regulariser"]
+    return total + cfg.w_hand_sdf * terms["hand_in_object"] if cfg.w_hand_sdf > 0 else total
 
 
 def refine_grasp(
@@ -203,7 +208,7 @@ def refine_grasp(
             rec_losses.setdefault(name, []).append(value.detach().numpy().copy())
         rec_losses.setdefault("total", []).append(_weighted(terms, cfg).detach().numpy().copy())
 
-    terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg)
+    terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record)
     _record(terms, verts)
     for step in range(steps):
         assert opt is not None
@@ -227,7 +232,7 @@ def refine_grasp(
             for p, good in zip(free, last_good):
                 p.copy_(torch.where(diverged[:, None], good, p))
                 good.copy_(p)
-        terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg)
+        terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record)
         _record(terms, verts)
         if on_step is not None:
             on_step(step + 1, HandParams(*(free[i].detach() for i in (0, 1, 2))), {k: v.detach() for k, v in

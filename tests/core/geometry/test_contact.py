@@ -45,3 +45,21 @@ def test_compute_contact_map_matches_loop_and_subset() -> None:
         torch.testing.assert_close(c, loop)
         for a, b in zip(g_fast, g_slow, strict=True):
             torch.testing.assert_close(a, b)
+
+
+def test_cutoff_gives_the_denoised_map_and_its_gradient() -> None:
+    from c2g_core.geometry.contact import contact_cutoff
+
+    gen = torch.Generator().manual_seed(3)
+    pts = torch.rand(2, 3000, 3, generator=gen, dtype=torch.float64) * 0.1
+    verts = (torch.rand(2, 60, 3, generator=gen, dtype=torch.float64) * 0.1).requires_grad_(True)
+    cut = contact_cutoff()
+    assert remove_noise(contact_from_distance(torch.tensor(cut))).item() == 0.0  # float32, as in refinement
+    assert remove_noise(contact_from_distance(torch.tensor(cut - 1e-5))).item() > 0.0
+    exact = remove_noise(compute_contact_map(pts, verts))
+    fast = remove_noise(compute_contact_map(pts, verts, cutoff_m=cut))
+    torch.testing.assert_close(fast, exact)
+    assert 0 < int((exact > 0).sum()) < exact.numel()
+    w = torch.rand(2, 3000, generator=gen, dtype=torch.float64)
+    g_exact, g_fast = (torch.autograd.grad((m * w).sum(), verts)[0] for m in (exact, fast))
+    torch.testing.assert_close(g_fast, g_exact)

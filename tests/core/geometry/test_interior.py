@@ -57,3 +57,17 @@ def test_interior_matches_naive_loop_forward_and_backward() -> None:
     assert torch.equal(res.interior, loop < 0)
     for a, b in zip(g_fast, g_slow, strict=True):
         torch.testing.assert_close(a, b)
+
+
+def test_cutoff_keeps_near_points_and_calls_far_points_outside() -> None:
+    verts, faces = _cube()
+    gen = torch.Generator().manual_seed(0)
+    pts = (torch.rand(1, 500, 3, generator=gen, dtype=torch.float64) - 0.5) * 0.08
+    exact = compute_interior(pts, verts, hand_faces=faces)
+    cut = compute_interior(pts, verts, hand_faces=faces, cutoff_m=0.012)
+    near = exact.signed_dists.abs() <= 0.012
+    assert exact.interior.any() and (~near).any()
+    assert torch.equal(cut.interior[near], exact.interior[near])
+    torch.testing.assert_close(cut.signed_dists[near], exact.signed_dists[near])
+    assert not cut.interior[~near].any() and (cut.signed_dists[~near] == 0.012).all()
+    assert not exact.interior[~near].any()  # nothing that far is inside a 2 cm cube

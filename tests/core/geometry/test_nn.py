@@ -86,3 +86,21 @@ def test_kdtree_path_matches_blocked_search() -> None:
     torch.testing.assert_close(fast.dists, slow.dists)
     (gq,) = torch.autograd.grad(fast.dists.sum(), q)
     assert torch.isfinite(gq).all()
+
+
+@pytest.mark.parametrize("num_query", [40, 3000])  # brute-force and KD-tree paths
+def test_bounded_search_is_exact_inside_the_bound(num_query: int) -> None:
+    gen = torch.Generator().manual_seed(4)
+    q = torch.rand(2, num_query, 3, generator=gen, dtype=torch.float64, requires_grad=True)
+    r = torch.rand(2, 50, 3, generator=gen, dtype=torch.float64, requires_grad=True)
+    exact = nearest_points(q, r)
+    bound = nearest_points(q, r, max_distance=0.1)
+    near = exact.dists.detach() <= 0.1
+    assert 0 < int(near.sum()) < near.numel()
+    assert torch.equal(bound.idx[near], exact.idx[near])
+    torch.testing.assert_close(bound.dists[near], exact.dists[near])
+    assert torch.isinf(bound.dists[~near]).all()
+    g_exact = torch.autograd.grad(exact.dists[near].sum(), (q, r))
+    g_bound = torch.autograd.grad(torch.where(near, bound.dists, 0.0).sum(), (q, r))
+    for a, b in zip(g_exact, g_bound, strict=True):
+        torch.testing.assert_close(a, b)
