@@ -7,6 +7,7 @@ Examples::
     c2g data synth smoke --split test --limit-objects 1 --out /tmp/grasps
     c2g data export --split test --limit 5 --out /tmp/export
     c2g data catalog --out assets/data/objects.json
+    c2g data stats                                                        # what the dataset card reports
 """
 
 from __future__ import annotations
@@ -81,15 +82,28 @@ class CatalogCommand:
     """Seed of the draw."""
 
 
+@dataclasses.dataclass(frozen=True)
+class StatsCommand:
+    """Count and summarise the committed grasp shards per split (the dataset card's figures)."""
+
+    splits: tuple[str, ...] = ("train", "val", "test")
+    """Splits to summarise."""
+    root: Path = Path("assets/data/grasps")
+    """Root of the grasp shards."""
+    json: Path | None = None
+    """Also write the full summary (per-shard counts, metric means/medians/p95, grasp types) to this file."""
+
+
 DataCommand = Union[
     Annotated[SynthCommand, tyro.conf.subcommand("synth")],
     Annotated[ExportCommand, tyro.conf.subcommand("export")],
     Annotated[CatalogCommand, tyro.conf.subcommand("catalog")],
+    Annotated[StatsCommand, tyro.conf.subcommand("stats")],
 ]
 
 
 def main(cfg: Annotated[DataCommand, tyro.conf.arg(name="")]) -> None:
-    """Make (synth), export or catalog the C2G-Synth dataset."""
+    """Make (synth), export, catalog or summarise (stats) the C2G-Synth dataset."""
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     log = logging.getLogger(__name__)
     if isinstance(cfg, SynthCommand):
@@ -103,10 +117,34 @@ def main(cfg: Annotated[DataCommand, tyro.conf.arg(name="")]) -> None:
 
         folders = export_split(default_hand(), cfg.root, cfg.split, cfg.out, cfg.limit, cfg.num_points, cfg.catalog)
         log.info("exported %d objects to %s", len(folders), cfg.out)
+    elif isinstance(cfg, StatsCommand):
+        print_stats(cfg)
     else:
         from c2g_core.data.catalog import write_catalog  # noqa: PLC0415
 
         write_catalog(cfg.out, seed=cfg.seed)
+
+
+def print_stats(cfg: StatsCommand) -> None:
+    """Print one line per split (and write the JSON summary when asked)."""
+    import json  # noqa: PLC0415
+
+    from c2g_core.data.grasp_stats import summarize_split  # noqa: PLC0415
+
+    report = {split: summarize_split(cfg.root, split) for split in cfg.splits}
+    for split, r in report.items():
+        shards = f"{r['shards_done']}/{r['shards_total'] or '?'} shards"
+        line = f"{split:5s}: {shards}, {r['grasps']} grasps on {r['objects']} objects"
+        if r["grasps"]:
+            g = r["grasps_per_object"]
+            line += (f" ({g['min']}–{g['max']} per object); vol {r['vol_cm3']['mean']:.2f} cm³, "
+                     f"SD {r['sd_cm']['mean']:.2f} cm, ε > 0 {r['eps_positive_pct']:.0f} %; types {r['grasp_types']}")
+        if r["in_progress_objects"]:
+            line += f"; {len(r['in_progress_objects'])} objects of the next shard done"
+        print(line)
+    if cfg.json is not None:
+        cfg.json.parent.mkdir(parents=True, exist_ok=True)
+        cfg.json.write_text(json.dumps(report, indent=1) + "\n")
 
 
 def entrypoint() -> None:

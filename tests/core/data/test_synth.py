@@ -271,3 +271,19 @@ def test_catalog_has_the_split(smoke_cfg) -> None:
 def test_optim_config_defaults_follow_the_lessons() -> None:
     c = OptimConfig()
     assert c.temperature == 5.0 and c.contact_redraw <= 0.1 and synth_run.SynthConfig().iterations >= 800
+
+
+def test_stats_summarise_the_smoke_shard(smoke_shard: Path, capsys) -> None:
+    from c2g_core.data.grasp_stats import summarize_split
+    from c2g_core.scripts.data import StatsCommand, print_stats
+
+    cols = gs.read_npz(smoke_shard)
+    root = smoke_shard.parents[1]
+    split = smoke_shard.parent.name
+    r = summarize_split(root, split)
+    assert r["shards_done"] == 1 and r["grasps"] == len(cols["object_id"]) > 0
+    assert r["objects"] == len(set(cols["object_id"].tolist()))
+    assert sum(r["grasp_types"].values()) == r["grasps"]
+    assert r["vol_cm3"]["mean"] == pytest.approx(float(np.mean(cols["vol_cm3"])))
+    print_stats(StatsCommand(splits=(split,), root=root))
+    assert f"{r['grasps']} grasps on {r['objects']} objects" in capsys.readouterr().out

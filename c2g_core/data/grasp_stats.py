@@ -1,0 +1,50 @@
+"""Summary statistics of C2G-Synth grasp shards (what the dataset card reports), as pure functions."""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from c2g_core.data.grasp_store import SHARD_RE, concat_columns, list_shards, read_npz
+
+
+def summarize_columns(cols: Mapping[str, np.ndarray]) -> dict:
+    """Counts and metric summaries of one set of grasp columns (one shard, a split, …)."""
+    n = int(len(cols["object_id"]))
+    if n == 0:
+        return {"grasps": 0, "objects": 0}
+    per_object = np.array(sorted(Counter(cols["object_id"].tolist()).values()))
+    out: dict = {
+        "grasps": n,
+        "objects": int(len(per_object)),
+        "grasps_per_object": {"min": int(per_object.min()), "median": float(np.median(per_object)),
+                              "max": int(per_object.max())},
+        "grasp_types": dict(sorted(Counter(cols["grasp_type"].tolist()).items())),
+    }  # fmt: skip
+    for key in ("vol_cm3", "depth_cm", "sd_cm", "sd_palm_cm", "eps", "dirs_held"):
+        if key in cols:
+            v = np.asarray(cols[key], dtype=np.float64)
+            out[key] = {"mean": float(v.mean()), "median": float(np.median(v)), "p95": float(np.quantile(v, 0.95))}
+    if "eps" in cols:
+        out["eps_positive_pct"] = float(100.0 * (np.asarray(cols["eps"]) > 0).mean())
+    return out
+
+
+def summarize_split(root: Path, split: str) -> dict:
+    """Finished shards of a split plus the objects already checkpointed in the shard being made."""
+    shards = list_shards(root, split)
+    parts = [read_npz(p) for p in shards]
+    cols = concat_columns(parts) if parts else None
+    total = int(SHARD_RE.search(shards[0].name).group(2)) if shards else None  # type: ignore[union-attr]
+    partial_objects = sorted(p.stem for p in (Path(root) / ".partial" / split).glob("shard_*/*.npz"))
+    return {
+        "split": split,
+        "shards_done": len(shards),
+        "shards_total": total,
+        "per_shard": {p.name: int(len(c["object_id"])) for p, c in zip(shards, parts)},
+        **(summarize_columns(cols) if cols is not None else {"grasps": 0, "objects": 0}),
+        "in_progress_objects": partial_objects,
+    }
