@@ -148,10 +148,12 @@ def nearest_points(
         return NearestResult(dists=res.dists[..., 0], idx=res.idx[..., 0])
     if query.device.type == "cpu" and query.shape[1] * ref.shape[1] >= KDTREE_MIN_PAIRS:
         idx = _kdtree_indices(query.detach(), ref.detach(), 1, max_distance)[..., 0]
-        found = idx < ref.shape[1]
-        idx = torch.where(found, idx, torch.zeros_like(idx))
+        far = idx >= ref.shape[1]  # the tree found nothing within the bound
+        idx = torch.where(far, 0, idx)
+        dists = torch.linalg.vector_norm(query - gather_points(ref, idx), dim=-1)
     else:
         idx = knn(query.detach(), ref.detach(), 1, max_block=max_block).idx[..., 0]
-    dists = torch.linalg.vector_norm(query - gather_points(ref, idx), dim=-1)
-    far = dists.detach() > max_distance
-    return NearestResult(dists=torch.where(far, torch.full_like(dists, np.inf), dists), idx=torch.where(far, 0, idx))
+        dists = torch.linalg.vector_norm(query - gather_points(ref, idx), dim=-1)
+        far = dists.detach() > max_distance
+        idx = torch.where(far, 0, idx)
+    return NearestResult(dists=torch.where(far, torch.full_like(dists, np.inf), dists), idx=idx)
