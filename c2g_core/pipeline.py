@@ -217,9 +217,12 @@ class GraspEngine:
     # ------------------------------------------------------------------ everything
     def synthesize(
         self, obj: ObjectMesh, k: int, seed: int = 0, mode: Literal["pap", "global", "none"] = "pap",
-        steps: int = 200, cfg: RefineConfig | None = None,
+        steps: int = 200, cfg: RefineConfig | None = None, on_step=None,
     ) -> GraspResult:  # fmt: skip
-        """Sample ``k`` contact maps, predict a hand for each and refine them; numpy in, numpy out."""
+        """Sample ``k`` contact maps, predict a hand for each and refine them; numpy in, numpy out.
+
+        ``on_step(step, params, terms)`` is called after every refinement step (e.g. for a progress bar).
+        """
         timings: dict[str, float] = {}
         t = time.perf_counter()
         z = self.sample_latents(k, seed)
@@ -229,7 +232,7 @@ class GraspEngine:
         pred = self.predict_grasp(obj, contact)
         timings["graspnet_s"] = time.perf_counter() - t
         t = time.perf_counter()
-        res = self.refine(obj, contact, pred.params, mode=mode, steps=steps, record=False, cfg=cfg)
+        res = self.refine(obj, contact, pred.params, mode=mode, steps=steps, record=False, cfg=cfg, on_step=on_step)
         timings["refine_s"] = time.perf_counter() - t
         verts = self.hand_vertices(res.params)
         p = res.params.to_numpy()

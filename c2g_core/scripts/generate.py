@@ -12,6 +12,7 @@ from typing import Annotated, Literal
 import numpy as np
 import trimesh
 import tyro
+from tqdm import tqdm
 
 from c2g_core.geometry.objects import load_object
 from c2g_core.structs import GraspResult
@@ -45,6 +46,8 @@ class GenerateConfig:
     """Object points sampled for the networks."""
     metrics: bool = True
     """Measure penetration volume/depth and contact per grasp for summary.json."""
+    progress: bool = True
+    """Show a progress bar over the refinement steps."""
 
 
 def _to_file_frame(result: GraspResult, offset: np.ndarray) -> dict[str, np.ndarray]:
@@ -97,7 +100,17 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
     hand = default_hand() if cfg.hand == "default" else load_mano(cfg.hand, flat_hand_mean=True)
     engine = GraspEngine.from_pretrained(cfg.checkpoint, hand=hand)
     t_load = time.perf_counter() - t0
-    result = engine.synthesize(obj, cfg.num_grasps, seed=cfg.seed, mode=cfg.refine, steps=cfg.steps)
+    with tqdm(total=cfg.steps if cfg.refine != "none" else 0, desc=f"refine ({cfg.refine})", unit="step",
+              disable=not cfg.progress) as bar:  # fmt: skip
+
+        def on_step(step: int, params: object, terms: dict) -> None:
+            if step == 1:
+                bar.reset()  # time the rate from the first step, not from model and object loading
+            bar.update(1)
+            bar.set_postfix(penetration_mm=f"{1e3 * float(terms['penetration'].mean()):.2f}", refresh=False)
+
+        result = engine.synthesize(obj, cfg.num_grasps, seed=cfg.seed, mode=cfg.refine, steps=cfg.steps,
+                                   on_step=on_step)  # fmt: skip
     offset = np.asarray(obj.T_file_obj, dtype=np.float64)[:3, 3]
     arrays = _to_file_frame(result, offset)
     file_mesh = trimesh.Trimesh(obj.vertices + offset, obj.faces, process=False)
