@@ -8,6 +8,7 @@ constant).
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
 import numpy as np
@@ -107,11 +108,20 @@ def _kdtree_indices(query: Tensor, ref: Tensor, k: int, max_distance: float = np
     q = query.to(torch.float64).numpy()
     r = ref.to(torch.float64).numpy()
     out = np.empty((q.shape[0], q.shape[1], k), dtype=np.int64)
-    for b in range(q.shape[0]):
+
+    def search(b: int) -> None:
         # Unbalanced, non-compact trees build ~1.5x faster and answer as fast for a few thousand points.
         tree = cKDTree(r[b], balanced_tree=False, compact_nodes=False)
         _, ids = tree.query(q[b], k=k, distance_upper_bound=max_distance)
         out[b] = np.asarray(ids).reshape(q.shape[1], k)
+
+    threads = min(q.shape[0], torch.get_num_threads())
+    if threads > 1:  # scipy releases the GIL while it searches: one batch element per torch thread
+        with ThreadPoolExecutor(threads) as pool:
+            list(pool.map(search, range(q.shape[0])))
+    else:
+        for b in range(q.shape[0]):
+            search(b)
     return torch.from_numpy(out)
 
 
