@@ -1,0 +1,51 @@
+"""Where one PAP refinement step spends its time: wall time per step and the share of the KD-tree searches.
+
+    python benchmarks/profile_refine.py --object mug --grasps 16 --steps 30
+
+Times ``GraspEngine.refine`` (shipped weights) once as is and once under cProfile, and prints the per-step time,
+the share of the nearest-neighbour searches and the functions with the most own time. Not part of
+``c2g bench``: this is for finding the next thing to optimise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import io
+import pstats
+import time
+
+from c2g_core.geometry import load_object
+from c2g_core.pipeline import GraspEngine
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--object", default="mug", help="bundled object name or mesh file (default: mug)")
+    ap.add_argument("--grasps", type=int, default=16, help="grasps refined together (default: 16)")
+    ap.add_argument("--steps", type=int, default=30, help="refinement steps to profile (default: 30)")
+    ap.add_argument("--top", type=int, default=12, help="functions to list (default: 12)")
+    args = ap.parse_args()
+    engine = GraspEngine.from_pretrained()
+    obj = load_object(args.object)
+    contact = engine.decode_contact(obj, engine.sample_latents(args.grasps, seed=2))
+    pred = engine.predict_grasp(obj, contact)
+    engine.refine(obj, contact, pred.params, "pap", 2, record=False)  # warm: SDF grid, lazy imports
+    t = time.perf_counter()
+    engine.refine(obj, contact, pred.params, "pap", args.steps, record=False)
+    wall = time.perf_counter() - t
+    prof = cProfile.Profile()
+    t = time.perf_counter()
+    prof.runcall(engine.refine, obj, contact, pred.params, "pap", args.steps, False)
+    wall_prof = time.perf_counter() - t
+    stats = pstats.Stats(prof)
+    kd = sum(v[3] for k, v in stats.stats.items() if k[2] == "_kdtree_indices")  # cumulative time
+    print(f"{args.grasps} grasps, {args.steps} steps: {1e3 * wall / args.steps:.1f} ms per step; under cProfile "
+          f"{100 * kd / wall_prof:.0f} % of the time is in the KD-tree searches")
+    out = io.StringIO()
+    pstats.Stats(prof, stream=out).sort_stats("tottime").print_stats(args.top)
+    print(out.getvalue())
+
+
+if __name__ == "__main__":
+    main()
