@@ -37,8 +37,7 @@ def contact_consistency_loss(
     Returns:
         Per-sample loss.
     """
-    c2 = remove_noise(compute_contact_map(
-        points.float(), hand_verts.float(), vert_ids, cutoff_m=contact_cutoff(noise_floor) if fast_search else None
-    ), noise_floor)
+    cutoff = contact_cutoff(noise_floor) if fast_search else None
+    c2 = remove_noise(compute_contact_map(points.float(), hand_verts.float(), vert_ids, cutoff_m=cutoff), noise_floor)
     sq = (contact.float() - c2) ** 2
     return sq.sum(-1) if reduction == "sum" else sq.mean(-1)

@@ -135,7 +135,8 @@ class GraspNet(HandConditionedModule):
                 batch.points, pred.vertices, self.hand.faces, self.cfg.penetration_form
             )
             terms["consistency"] = contact_consistency_loss(
-                batch.contact, batch.points, pred.vertices, ids, reduction=self.cfg.consistency_reduction
+                batch.contact, batch.points, pred.vertices, ids, reduction=self.cfg.consistency_reduction,
+                fast_search=True,  # exact: C'' is zero past the noise floor's distance anyway
             )
             terms["joint_limit"] = joint_limit_loss(self.hand, pred.params.hand_pose)
         return terms

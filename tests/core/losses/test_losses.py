@@ -123,3 +123,15 @@ def test_total_loss():
         total_loss(terms, {"a": 1.0})
     with pytest.raises(KeyError):
         total_loss(terms, {"a": 1.0, "b": 1.0, "c": 1.0})
+
+
+def test_consistency_fast_search_is_exact() -> None:
+    gen = torch.Generator().manual_seed(5)
+    points = torch.rand(3, 2500, 3, generator=gen) * 0.12
+    verts = (torch.rand(3, 200, 3, generator=gen) * 0.12).requires_grad_(True)
+    contact = torch.rand(3, 2500, generator=gen)
+    exact = contact_consistency_loss(contact, points, verts)
+    fast = contact_consistency_loss(contact, points, verts, fast_search=True)
+    torch.testing.assert_close(fast, exact)
+    g_exact, g_fast = (torch.autograd.grad(v.sum(), verts)[0] for v in (exact, fast))
+    torch.testing.assert_close(g_fast, g_exact)
