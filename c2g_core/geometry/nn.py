@@ -162,8 +162,7 @@ def nearest_points(
         idx = torch.where(far, 0, idx)
         dists = torch.linalg.vector_norm(query - gather_points(ref, idx), dim=-1)
     else:
-        idx = knn(query.detach(), ref.detach(), 1, max_block=max_block).idx[..., 0]
-        dists = torch.linalg.vector_norm(query - gather_points(ref, idx), dim=-1)
+        dists, idx = nearest_points(query, ref, max_block=max_block)
         far = dists.detach() > max_distance
         idx = torch.where(far, 0, idx)
     return NearestResult(dists=torch.where(far, torch.full_like(dists, np.inf), dists), idx=idx)
