@@ -49,7 +49,7 @@ class RefineConfig:
     lr: float = 2e-4
     """Adam learning rate."""
     w_cst: float = 0.1
-    """Weight of the contact-consistency loss ‖C′ − C″‖²."""
+    """Weight of the contact-consistency loss ‖C′ − C″‖² (reduced over points by ``consistency_reduction``)."""
     w_ptr: float = 2.0
     """Weight of the penetration loss (object points inside the hand)."""
     w_reg: float = 0.2
@@ -58,6 +58,11 @@ class RefineConfig:
     """Extra weight on Σ relu(−sdf) of hand vertices inside the object (not in the paper; 0 keeps it out)."""
     penetration_form: Literal["paper", "code"] = "paper"
     """'paper': mean distance over interior points; 'code': sum of squared distances."""
+    consistency_reduction: Literal["mean", "sum"] = "mean"
+    """Reduce the consistency loss over the object points by their mean (default) or sum. The paper writes the
+    squared norm (a sum), but with its weights and a sum over 2048 points ω0·L_cst is ~600× ω1·L_ptr and PAP barely
+    moves the hand out of the object; the per-point mean restores the balance the paper's PAP results imply (the
+    official code's weights also let penetration dominate). Measured by ``tools/compare_refine.py``."""
     consistency_on_prior: bool = True
     """Measure C″ against the hand's contact-prone prior vertices (paper) instead of all vertices (code)."""
     selection: SelectionConfig = SelectionConfig()
@@ -129,7 +134,9 @@ def _loss_terms(
     verts = hand(go, hp, transl=tr).vertices
     ids = hand.prior_ids if cfg.consistency_on_prior else None
     terms = {
-        "consistency": contact_consistency_loss(contact, points, verts, ids, fast_search=True),
+        "consistency": contact_consistency_loss(
+            contact, points, verts, ids, reduction=cfg.consistency_reduction, fast_search=True
+        ),
         "penetration": penetration_loss(points, verts, hand.faces, cfg.penetration_form, cfg.interior_cutoff_m),
         "regulariser": torch.cat([p - p0 for p, p0 in zip(params, init)], dim=1).square().sum(1).add(1e-12).sqrt(),
     }  # fmt: skip

@@ -83,6 +83,14 @@ def format_rows(rows: dict[str, dict[str, float]]) -> str:
     return "\n".join(lines)
 
 
+def _refine_summary(cfg: dict) -> str:
+    r = cfg.get("refine") or {"steps": cfg.get("steps")}  # results.json files before the refine field
+    if "lr" not in r:
+        return f"{r['steps']} steps"
+    return (f"{r['steps']} Adam steps, lr {r['lr']:g}, weights {r['w_cst']:g}·L_cst ({r['consistency_reduction']} over "
+            f"points) + {r['w_ptr']:g}·L_ptr + {r['w_reg']:g}·‖θ − θ0‖")  # fmt: skip
+
+
 def write_table(path: Path, results: dict) -> None:
     """Write table.md: our rows in the paper's Table 2 layout with the published numbers beside them."""
     rows, cfg, meta = results["rows"], results["config"], results["meta"]
@@ -96,7 +104,7 @@ def write_table(path: Path, results: dict) -> None:
         "# c2g evaluation",
         "",
         f"Objects: {n_obj} from `{' '.join(cfg['objects'])}` ({n_gt} with GT grasps); K = {cfg['grasps_per_object']} "
-        f"grasps per object and row; seed {cfg['seed']}; refinement {cfg['steps']} steps; {cfg['num_points']} points; "
+        f"grasps per object and row; seed {cfg['seed']}; refinement {_refine_summary(cfg)}; {cfg['num_points']} points; "
         f"weights: {meta['checkpoint']}; hand: {meta['hand']}.",
         "",
         f"Metrics as the peer code computes them: depth = max over hand vertices inside the object of the distance "

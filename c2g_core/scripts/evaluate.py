@@ -47,6 +47,7 @@ from c2g_core.metrics import grasp_diversity, grasp_success, grasps_in_contact, 
 from c2g_core.metrics.penetration import PenetrationConfig
 from c2g_core.metrics.simulation import SimConfig, simulation_displacement
 from c2g_core.pipeline import GraspEngine
+from c2g_core.refine import RefineConfig
 from c2g_core.scripts import eval_report
 from c2g_core.structs import HandParams
 from c2g_core.train.checkpoint import to_plain
@@ -91,8 +92,8 @@ class EvalConfig:
     """Evaluate only the first N objects."""
     rows: tuple[RowKey, ...] = ALL_ROWS
     """Rows to run (GT rows only on objects with GT grasps; param2mesh only with its weights)."""
-    steps: int = 200
-    """Refinement steps (PAP and global; Adam, lr 2e-4)."""
+    refine: RefineConfig = RefineConfig()
+    """Refinement of the PAP and global rows (Adam steps, lr, loss weights, selection); each row sets the mode."""
     num_points: int = 2048
     """Object points sampled for the networks and the contact maps."""
     hand: str = "default"
@@ -239,7 +240,8 @@ def generate_rows(engine: GraspEngine, obj: EvalObject, cfg: EvalConfig) -> list
             emit("wo-pap", pred.params)
         for key, mode in (("global", "global"), ("pap", "pap")):
             if key in rows:
-                res = engine.refine(obj.mesh, contact, pred.params, mode=mode, steps=cfg.steps, record=False)
+                res = engine.refine(obj.mesh, contact, pred.params, mode=mode, steps=cfg.refine.steps, record=False,
+                                    cfg=cfg.refine)  # fmt: skip
                 emit(key, res.params)
     if obj.gt is not None and rows & {"gt", "wo-pap-gt", "pap-gt"}:
         m = len(obj.gt["transl"])
@@ -256,8 +258,8 @@ def generate_rows(engine: GraspEngine, obj: EvalObject, cfg: EvalConfig) -> list
             if "wo-pap-gt" in rows:
                 emit("wo-pap-gt", pred.params)
             if "pap-gt" in rows:
-                emit("pap-gt", engine.refine(obj.mesh, gt_contact, pred.params, mode="pap", steps=cfg.steps,
-                                             record=False).params)  # fmt: skip
+                emit("pap-gt", engine.refine(obj.mesh, gt_contact, pred.params, mode="pap", steps=cfg.refine.steps,
+                                             record=False, cfg=cfg.refine).params)  # fmt: skip
     return out
 
 

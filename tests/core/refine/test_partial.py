@@ -86,3 +86,14 @@ def test_none_mode_and_nan_safety(scene) -> None:
                                                                                 steps=5))
     assert res.diverged.all()
     assert torch.isfinite(res.params.hand_pose).all() and torch.isfinite(res.params.transl).all()
+
+
+def test_consistency_reduction_scales_the_recorded_term(scene) -> None:
+    """'mean' records the per-point mean of the same squared differences that 'sum' adds up."""
+    hand, sdf, points, params, contact = scene
+    target = contact.roll(7, dims=1)  # a map the hand does not already match, so the term is non-zero
+    runs = {red: refine_grasp(hand, params, points, target, sdf, RefineConfig(steps=1, consistency_reduction=red),
+                              record=True).trajectory for red in ("sum", "mean")}  # fmt: skip
+    s, m = runs["sum"].losses["consistency"][0, 0], runs["mean"].losses["consistency"][0, 0]
+    assert s > 1.0
+    assert m == pytest.approx(s / points.shape[1], rel=1e-5)

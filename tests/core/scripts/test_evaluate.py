@@ -18,6 +18,7 @@ from c2g_core.geometry import load_object
 from c2g_core.hand import default_hand
 from c2g_core.networks import Param2Mesh
 from c2g_core.networks.param2mesh import Param2MeshConfig
+from c2g_core.refine import RefineConfig
 from c2g_core.scripts.eval_report import PAPER_TABLE1, PAPER_TABLE2, embed_2d
 from c2g_core.scripts.evaluate import (
     ALL_ROWS,
@@ -77,8 +78,8 @@ def setup(tmp_path_factory):
     objects = root / "objects"
     objects.mkdir()
     write_export_dir(objects)
-    cfg = EvalConfig(objects=(str(objects),), grasps_per_object=2, checkpoint=ckpt, steps=3, num_points=256,
-                     workers=1, progress=False, out=root / "run1", seed=5, sdf_resolution=24)  # fmt: skip
+    cfg = EvalConfig(objects=(str(objects),), grasps_per_object=2, checkpoint=ckpt, refine=RefineConfig(steps=3),
+                     num_points=256, workers=1, progress=False, out=root / "run1", seed=5, sdf_resolution=24)  # fmt: skip
     return root, cfg, run_eval(cfg)
 
 

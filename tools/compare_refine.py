@@ -1,0 +1,59 @@
+"""Compare refinement settings on the same objects, latent codes and GraspNet hands (`c2g eval` per variant).
+
+    .venv/bin/python tools/compare_refine.py --objects mug duck bunny --grasps-per-object 8 --out out/compare_refine
+
+Each variant is one `c2g eval --rows pap` run with a different ``RefineConfig``; the `Ours w/o PAP` row (no
+refinement) is run once as the baseline. Prints a markdown table and writes ``<out>/compare.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from pathlib import Path
+
+from c2g_core.pipeline import GraspEngine
+from c2g_core.refine import RefineConfig
+from c2g_core.scripts.evaluate import EvalConfig, run_eval
+
+VARIANTS: dict[str, RefineConfig] = {
+    "paper (sum over points)": RefineConfig(consistency_reduction="sum"),
+    "mean over points (default)": RefineConfig(),
+    "mean, lr 1e-3": RefineConfig(lr=1e-3),
+    "mean, lr 2e-3 (official ObMan lr)": RefineConfig(lr=2e-3),
+}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--objects", nargs="+", default=["mug", "duck", "bunny"], help="as `c2g eval --objects`")
+    ap.add_argument("--grasps-per-object", type=int, default=8)
+    ap.add_argument("--limit-objects", type=int, default=None)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--out", type=Path, default=Path("out/compare_refine"))
+    args = ap.parse_args()
+    engine = GraspEngine.from_pretrained()
+    base = EvalConfig(objects=tuple(args.objects), grasps_per_object=args.grasps_per_object, seed=args.seed,
+                      workers=args.workers, limit_objects=args.limit_objects, progress=False)  # fmt: skip
+    runs = {"none (Ours w/o PAP)": dataclasses.replace(base, rows=("wo-pap",), out=args.out / "none")}
+    for i, (name, ref) in enumerate(VARIANTS.items()):
+        runs[name] = dataclasses.replace(base, rows=("pap",), refine=ref, out=args.out / f"variant_{i}")
+    table = {}
+    for name, cfg in runs.items():
+        row = next(iter(run_eval(cfg, engine)["rows"].values()))
+        table[name] = row
+        print(f"{name}: vol {row['vol_cm3']:.2f} cm³, GSR {row['gsr_pct']:.1f} %", flush=True)
+    lines = ["| refinement | Dep (cm) | Vol (cm³) | Vol filled (cm³) | SD (cm) | CR (%) | GSR (%) |",
+             "|---|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
+    for name, r in table.items():
+        lines.append(f"| {name} | {r['dep_cm']:.2f} | {r['vol_cm3']:.2f} | {r['vol_filled_cm3']:.2f} | "
+                     f"{r['sd_mean_cm']:.2f} | {r['cr_pct']:.0f} | {r['gsr_pct']:.1f} |")  # fmt: skip
+    print("\n".join(lines))
+    (args.out / "compare.json").write_text(json.dumps({"args": {k: str(v) for k, v in vars(args).items()},
+                                                        "rows": table}, indent=1))  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
