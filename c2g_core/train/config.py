@@ -20,7 +20,14 @@ class TrainerConfig:
     batch_size: int = 32
     """Global batch size (split evenly over DDP ranks)."""
     lr: float = 1e-4
-    """Adam learning rate (constant)."""
+    """Adam learning rate (the peak rate under a schedule)."""
+    lr_schedule: Literal["constant", "cosine"] = "constant"
+    """'constant' (the paper), or 'cosine': linear warm-up over ``warmup_steps``, then cosine decay to
+    ``min_lr_ratio``·lr at the last step (of ``max_steps``, or of ``epochs``)."""
+    warmup_steps: int = 0
+    """Linear warm-up steps of the cosine schedule."""
+    min_lr_ratio: float = 0.05
+    """Final learning rate of the cosine schedule, as a fraction of ``lr``."""
     weight_decay: float = 0.0
     """Adam weight decay (the paper: none; the official code: 5e-4)."""
     epochs: int = 130

@@ -27,8 +27,10 @@ _SMOKE_ENC4 = dataclasses.replace(_SMOKE_ENC3, in_channels=4)
 
 # ---------------------------------------------------------------------- trainers
 PAPER_TRAINER = TrainerConfig(batch_size=32, lr=1e-4, epochs=130, num_points=2048)
-CPU_TRAINER = TrainerConfig(batch_size=32, lr=1e-4, epochs=30, num_points=1024, amp="bf16", threads=None,
-                            val_every=500, checkpoint_every=500)  # fmt: skip
+# A CPU budget is a few thousand steps, where the paper's constant 1e-4 barely starts: a 10x peak rate with a
+# warm-up and cosine decay gets much further in the same steps.
+CPU_TRAINER = TrainerConfig(batch_size=32, lr=1e-3, lr_schedule="cosine", warmup_steps=200, epochs=30, num_points=1024,
+                            amp="bf16", threads=None, val_every=500, checkpoint_every=500)  # fmt: skip
 SMOKE_TRAINER = TrainerConfig(
     batch_size=4, epochs=1, max_steps=2, num_points=128, val_every=1, val_max_batches=1, checkpoint_every=1,
     progress=False,
@@ -55,7 +57,8 @@ PARAM2MESH_MODELS = {
 _TRAINERS = {"paper": PAPER_TRAINER, "cpu": CPU_TRAINER, "smoke": SMOKE_TRAINER}
 _DESCRIPTIONS = {
     "paper": "The paper's settings: N = 2048, full PointNet with input and feature T-Nets, 130 epochs (for a GPU).",
-    "cpu": "What fits a 2-core CPU: no T-Nets, N = 1024, 512-d global feature, bf16 autocast, 30 epochs.",
+    "cpu": "What fits a 2-core CPU: no T-Nets, N = 1024, 512-d global feature, bf16 autocast, 30 epochs, Adam 1e-3 "
+           "with warm-up and cosine decay.",
     "smoke": "Two steps of tiny networks on built-in synthetic data (tests and CI).",
 }
 

@@ -25,7 +25,7 @@ from c2g_core.losses.total import total_loss
 from c2g_core.structs import GraspSample
 from c2g_core.train import checkpoint as ckpt
 from c2g_core.train.augment import augment_batch, wrist_position
-from c2g_core.train.config import AnyTrainConfig, GraspTrainConfig
+from c2g_core.train.config import AnyTrainConfig, GraspTrainConfig, TrainerConfig
 
 logger = logging.getLogger(__name__)
 
@@ -73,6 +73,17 @@ def epoch_batches(n: int, batch_size: int, epoch: int, seed: int, rank: int = 0,
     perm = torch.randperm(n, generator=torch.Generator().manual_seed(seed * 100_003 + epoch)).tolist()
     per = batch_size // world
     return [perm[i * batch_size + rank * per : i * batch_size + (rank + 1) * per] for i in range(num)]
+
+
+def learning_rate(step: int, total: int, cfg: TrainerConfig) -> float:
+    """Learning rate of optimiser step ``step`` (0-based) of ``total``; a pure function, so resuming needs no state."""
+    if cfg.lr_schedule == "constant":
+        return cfg.lr
+    if step < cfg.warmup_steps:
+        return cfg.lr * (step + 1) / cfg.warmup_steps
+    span = max(1, total - 1 - cfg.warmup_steps)
+    t = min(1.0, (step - cfg.warmup_steps) / span)
+    return cfg.lr * (cfg.min_lr_ratio + (1.0 - cfg.min_lr_ratio) * 0.5 * (1.0 + math.cos(math.pi * t)))
 
 
 def subsample_points(batch: GraspSample, num_points: int | None, generator: torch.Generator) -> GraspSample:
@@ -184,9 +195,12 @@ class Trainer:
                 _truncate_csv(self.out / name, self.step)
 
     # ------------------------------------------------------------------ one step
-    def train_step(self, batch: GraspSample) -> tuple[dict[str, float], str | None]:
-        """One seeded optimiser step on a collated batch; returns the logged terms and a skip reason (or None)."""
+    def train_step(self, batch: GraspSample, lr: float | None = None) -> tuple[dict[str, float], str | None]:
+        """One seeded optimiser step on a collated batch at learning rate ``lr`` (None: the configured one);
+        returns the logged terms and a skip reason (or None)."""
         tc = self.tcfg
+        for group in self.optimizer.param_groups:
+            group["lr"] = tc.lr if lr is None else lr
         gen = torch.Generator().manual_seed(tc.seed * 1_000_003 + self.step)
         torch.manual_seed(tc.seed * 1_000_003 + self.step * 7919 + self.rank)
         batch = to_device(batch, self.device)
@@ -281,7 +295,8 @@ class Trainer:
                     if self.step >= total:
                         break
                     t0 = time.perf_counter()
-                    logs, reason = self.train_step(raw)
+                    lr = learning_rate(self.step, total, tc)
+                    logs, reason = self.train_step(raw, lr)
                     dt = time.perf_counter() - t0
                     if reason is not None:
                         self.skipped += 1
@@ -289,7 +304,7 @@ class Trainer:
                     self.step += 1
                     sps = tc.batch_size / max(dt, 1e-9)
                     if train_log is not None:
-                        train_log.write({"step": self.step, "epoch": epoch, **logs, "lr": tc.lr,
+                        train_log.write({"step": self.step, "epoch": epoch, **logs, "lr": lr,
                                          "samples_per_s": round(sps, 2), "step_s": round(dt, 4),
                                          "skipped": reason or ""})  # fmt: skip
                     bar.update(1)

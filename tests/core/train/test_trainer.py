@@ -10,7 +10,8 @@ from c2g_core.train import checkpoint as ckpt
 from c2g_core.train.presets import CONTACT_PRESETS, GRASP_PRESETS, PARAM2MESH_PRESETS
 from c2g_core.train.run import train
 from c2g_core.train.synthetic import SyntheticGraspDataset
-from c2g_core.train.trainer import Trainer
+from c2g_core.train.config import TrainerConfig
+from c2g_core.train.trainer import Trainer, learning_rate
 from tests.core.shared_hand import cached_default_hand
 
 
@@ -121,3 +122,24 @@ def test_cli_help_and_smoke(tmp_path):
     r = run("contact", "smoke", "--out", str(tmp_path / "cli"), "--trainer.max-steps", "1", "--trainer.val-every", "9")
     assert r.returncode == 0, r.stderr
     assert ckpt.load_checkpoint(tmp_path / "cli" / "model.safetensors").step == 1
+
+
+def test_learning_rate_schedules():
+    assert learning_rate(0, 100, TrainerConfig(lr=3e-4)) == learning_rate(99, 100, TrainerConfig(lr=3e-4)) == 3e-4
+    cos = TrainerConfig(lr=1e-3, lr_schedule="cosine", warmup_steps=10, min_lr_ratio=0.1)
+    lrs = [learning_rate(s, 111, cos) for s in range(111)]
+    assert lrs[0] == pytest.approx(1e-4) and lrs[9] == pytest.approx(1e-3)  # linear warm-up to the peak
+    assert all(a >= b for a, b in zip(lrs[9:], lrs[10:]))  # then never increases
+    assert lrs[-1] == pytest.approx(1e-4)  # and ends at min_lr_ratio * lr
+    assert lrs[60] == pytest.approx(1e-4 + 0.5 * 9e-4)  # half way down the cosine
+
+
+def test_logged_lr_follows_the_schedule(tmp_path, data):
+    cfg = _cfg(CONTACT_PRESETS, tmp_path / "c", max_steps=4, batch_size=2, lr=1e-3, lr_schedule="cosine",
+               warmup_steps=1, min_lr_ratio=0.0)
+    train(cfg, *data)
+    rows = (tmp_path / "c" / "train_log.csv").read_text().splitlines()
+    col = rows[0].split(",").index("lr")
+    logged = [float(r.split(",")[col]) for r in rows[1:]]
+    assert logged == pytest.approx([learning_rate(s, 4, cfg.trainer) for s in range(4)])
+    assert logged[0] == pytest.approx(1e-3) and logged[-1] == pytest.approx(0.0, abs=1e-12)
