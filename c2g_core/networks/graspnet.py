@@ -15,6 +15,7 @@ from c2g_core.losses.anatomy import joint_limit_loss
 from c2g_core.losses.consistency import contact_consistency_loss
 from c2g_core.losses.penetration import penetration_loss
 from c2g_core.losses.reconstruction import geodesic_rotation_loss, translation_loss, vertex_loss
+from c2g_core.networks.contact_frame import contact_frame
 from c2g_core.networks.hand_head import (
     HandConditionedModule,
     HandPrediction,
@@ -63,6 +64,10 @@ class GraspNetConfig:
     """C'' measured to the hand's contact-prone prior vertices (the paper) or to all vertices (the code)."""
     consistency_reduction: Literal["sum", "mean"] = "sum"
     """Reduction of the squared C' - C'' difference over points."""
+    frame: Literal["object", "contact"] = "object"
+    """Coordinates the network works in: the object frame (the paper), or a frame built from the points and the
+    contact map (``c2g_core.networks.contact_frame``), which makes the prediction rotation- and translation-
+    equivariant by construction instead of by SO(3) augmentation (far fewer samples and steps)."""
     weights: GraspLossWeights = GraspLossWeights()
     """Loss weights."""
 
@@ -121,9 +126,11 @@ class GraspNet(HandConditionedModule):
         Returns:
             Parameters, rotations and the posed mesh of ``self.hand``.
         """
-        x = torch.cat([points, contact[..., None].to(points.dtype)], dim=-1)
+        frame = contact_frame(points, contact) if self.cfg.frame == "contact" else None
+        xyz = points if frame is None else frame.to_local(points)
+        x = torch.cat([xyz, contact[..., None].to(points.dtype)], dim=-1)
         h = self.mlp(self.encoder(x).global_feat)
-        return hand_from_rot6d(self.hand, self.rot_head(h), self.transl_head(h))
+        return hand_from_rot6d(self.hand, self.rot_head(h), self.transl_head(h), frame)
 
     def loss_dict(self, batch: GraspSample) -> dict[str, Tensor]:
         """Per-sample unweighted terms; ``batch.contact`` is the input map C' (GT or reconstructed)."""

@@ -12,6 +12,7 @@ from torch import Tensor, nn
 
 from c2g_core.geometry.rotations import axis_angle_to_matrix, matrix_to_axis_angle, rot6d_to_matrix
 from c2g_core.hand.model import HandModel
+from c2g_core.networks.contact_frame import ContactFrame
 from c2g_core.structs import HandParams
 
 NUM_JOINTS = 16
@@ -47,13 +48,23 @@ def params_to_rotmats(global_orient: Float[Tensor, "batch 3"], hand_pose: Float[
 
 
 def hand_from_rot6d(
-    hand: HandModel, rot6d: Float[Tensor, "batch 96"], transl: Float[Tensor, "batch 3"]
+    hand: HandModel, rot6d: Float[Tensor, "batch 96"], transl: Float[Tensor, "batch 3"],
+    frame: ContactFrame | None = None,
 ) -> HandPrediction:
-    """Decode 16 Gram–Schmidt 6-D rotations and a translation through the hand layer (float32, no autocast)."""
+    """Decode 16 Gram–Schmidt 6-D rotations and a translation through the hand layer (float32, no autocast).
+
+    With a ``frame``, the global rotation and the translation are in that frame's coordinates and are mapped to
+    the object frame: ``R_g = rot · R_g'`` and ``transl = rot (J0 + transl') + origin − J0`` (J0: the rest wrist).
+    """
     b = rot6d.shape[0]
     with full_precision(rot6d.device):
         rotmats = rot6d_to_matrix(rot6d.float().reshape(b, NUM_JOINTS, 6))
         transl = transl.float()
+        if frame is not None:
+            fr = frame.rot.float()
+            rotmats = torch.cat([(fr @ rotmats[:, 0])[:, None], rotmats[:, 1:]], dim=1)
+            j0 = (hand.j_regressor[0] @ hand.v_template).to(transl)
+            transl = ((fr @ (j0 + transl)[..., None])[..., 0] + frame.origin.float()) - j0
         out = hand.forward_rotmats(rotmats, transl=transl)
         aa = matrix_to_axis_angle(rotmats)  # (B, 16, 3)
     params = HandParams(global_orient=aa[:, 0], hand_pose=aa[:, 1:].reshape(b, 45), transl=transl)

@@ -104,8 +104,8 @@ def write_table(path: Path, results: dict) -> None:
         "# c2g evaluation",
         "",
         f"Objects: {n_obj} from `{' '.join(cfg['objects'])}` ({n_gt} with GT grasps); K = {cfg['grasps_per_object']} "
-        f"grasps per object and row; seed {cfg['seed']}; refinement {_refine_summary(cfg)}; {cfg['num_points']} points; "
-        f"weights: {meta['checkpoint']}; hand: {meta['hand']}.",
+        f"grasps per object and row; seed {cfg['seed']}; {cfg['num_points']} points; weights: {meta['checkpoint']}; "
+        f"hand: {meta['hand']}. Refinement: {_refine_summary(cfg)}.",
         "",
         f"Metrics as the peer code computes them: depth = max over hand vertices inside the object of the distance "
         f"to its surface; Vol = object shell voxels ({cfg['penetration']['pitch'] * 100:g} cm) inside the closed hand "

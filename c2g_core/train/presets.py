@@ -46,7 +46,8 @@ CONTACT_MODELS = {
 }
 GRASP_MODELS = {
     "paper": GraspNetConfig(encoder=_PAPER_ENC4),
-    "cpu": GraspNetConfig(encoder=_CPU_ENC4, hidden_widths=(512, 256, 256, 128)),
+    # In the contact frame: equivariant by construction, which a CPU budget cannot learn from augmentation.
+    "cpu": GraspNetConfig(encoder=_CPU_ENC4, hidden_widths=(512, 256, 256, 128), frame="contact"),
     "smoke": GraspNetConfig(encoder=_SMOKE_ENC4, hidden_widths=(32, 32, 16, 16)),
 }
 PARAM2MESH_MODELS = {

@@ -79,7 +79,8 @@ def setup(tmp_path_factory):
     objects.mkdir()
     write_export_dir(objects)
     cfg = EvalConfig(objects=(str(objects),), grasps_per_object=2, checkpoint=ckpt, refine=RefineConfig(steps=3),
-                     num_points=256, workers=1, progress=False, out=root / "run1", seed=5, sdf_resolution=24)  # fmt: skip
+                     num_points=256, workers=1, progress=False, out=root / "run1", seed=5,
+                     sdf_resolution=24)  # fmt: skip
     return root, cfg, run_eval(cfg)
 
 

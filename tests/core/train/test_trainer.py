@@ -7,10 +7,10 @@ import torch
 
 from c2g_core.networks.contact_cvae import ContactCVAE
 from c2g_core.train import checkpoint as ckpt
+from c2g_core.train.config import TrainerConfig
 from c2g_core.train.presets import CONTACT_PRESETS, GRASP_PRESETS, PARAM2MESH_PRESETS
 from c2g_core.train.run import train
 from c2g_core.train.synthetic import SyntheticGraspDataset
-from c2g_core.train.config import TrainerConfig
 from c2g_core.train.trainer import Trainer, learning_rate
 from tests.core.shared_hand import cached_default_hand
 
