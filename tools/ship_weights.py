@@ -55,7 +55,9 @@ def _probe(model: torch.nn.Module, kind: str) -> np.ndarray:
 def main(args: Args) -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     hand = default_hand()
-    report = {}
+    report_path = args.out / "export.json"
+    # Networks not given keep their shipped file and their entry.
+    report = json.loads(report_path.read_text()) if report_path.is_file() else {}
     for kind, src in (("contact", args.contact), ("grasp", args.grasp), ("param2mesh", args.param2mesh)):
         if src is None:
             continue
@@ -73,7 +75,7 @@ def main(args: Args) -> None:
             dtype = "float32"
         report[kind] = {"file": dst.name, "dtype": dtype, "fp16_max_abs_diff": err, "tolerance": tol,
                         "bytes": dst.stat().st_size, "step": ckpt.step}  # fmt: skip
-    (args.out / "export.json").write_text(json.dumps(report, indent=2))
+    report_path.write_text(json.dumps(report, indent=2))
     print(json.dumps(report, indent=2))
 
 
