@@ -5,10 +5,13 @@ hand: null
 flat_hand_mean: true
 trainer:
   batch_size: 32
-  lr: 0.0001
+  lr: 0.001
+  lr_schedule: cosine
+  warmup_steps: 200
+  min_lr_ratio: 0.05
   weight_decay: 0.0
   epochs: 100000
-  max_steps: 2000
+  max_steps: 4000
   num_points: 1024
   augment:
     enabled: true
@@ -22,10 +25,10 @@ trainer:
   val_every: 500
   val_max_batches: 20
   checkpoint_every: 500
-  checkpoint_minutes: 4.0
+  checkpoint_minutes: 10.0
   keep_checkpoints: 3
   grad_clip: null
-  progress: false
+  progress: true
 synthetic:
   num_train: 64
   num_val: 16
@@ -65,6 +68,7 @@ model:
   penetration_form: paper
   consistency_vertices: prior
   consistency_reduction: sum
+  frame: contact
   weights:
     vertex: 35.0
     transl: 0.1

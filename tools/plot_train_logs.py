@@ -1,0 +1,50 @@
+"""Plot one loss column of several `c2g train` runs against the step (a running mean), into one PNG.
+
+    .venv/bin/python tools/plot_train_logs.py --column vertex --scale 100 --ylabel "vertex error (cm)" \
+        --run runs/grasp-cpu/train_log.csv "contact frame" --run runs/grasp-objframe/train_log.csv "object frame" \
+        --out docs/images/graspnet_frame_curves.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--run", nargs=2, action="append", metavar=("CSV", "LABEL"), required=True)
+    ap.add_argument("--column", default="total")
+    ap.add_argument("--scale", type=float, default=1.0, help="multiply the column by this (e.g. 100 for m → cm)")
+    ap.add_argument("--window", type=int, default=50, help="running-mean window, steps")
+    ap.add_argument("--ylabel", default=None)
+    ap.add_argument("--title", default=None)
+    ap.add_argument("--out", type=Path, required=True)
+    args = ap.parse_args()
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    for path, label in args.run:
+        rows = list(csv.DictReader(open(path)))
+        step = np.array([int(r["step"]) for r in rows])
+        y = np.array([float(r[args.column]) for r in rows]) * args.scale
+        k = min(args.window, len(y))
+        smooth = np.convolve(y, np.ones(k) / k, mode="valid")
+        ax.plot(step[k - 1 :], smooth, label=f"{label} (last {smooth[-1]:.3g})")
+    ax.set_xlabel("step (batch 32)")
+    ax.set_ylabel(args.ylabel or args.column)
+    ax.set_title(args.title or f"{args.column}, running mean over {args.window} steps")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.out, dpi=110)
+
+
+if __name__ == "__main__":
+    main()
