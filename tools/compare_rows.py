@@ -1,6 +1,6 @@
 """Paired comparison of two rows of a `c2g eval` results.json (same objects, same grasp indices).
 
-    python tools/compare_rows.py docs/results/val_pap/results.json --a wo-pap --b pap --metric vol_cm3
+    python tools/compare_rows.py docs/results/test/results.json --a wo-pap --b pap --metric vol_cm3
 
 Prints the two means, the mean paired difference b − a with a bootstrap 95 % interval over objects, and how many
 grasps went down, up or stayed.

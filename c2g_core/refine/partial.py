@@ -60,9 +60,10 @@ class RefineConfig:
     """'paper': mean distance over interior points; 'code': sum of squared distances."""
     consistency_reduction: Literal["mean", "sum"] = "mean"
     """Reduce the consistency loss over the object points by their mean (default) or sum. The paper writes the
-    squared norm (a sum), but with its weights and a sum over 2048 points ω0·L_cst is ~600× ω1·L_ptr and PAP barely
-    moves the hand out of the object; the per-point mean restores the balance the paper's PAP results imply (the
-    official code's weights also let penetration dominate). Measured by ``tools/compare_refine.py``."""
+    squared norm (a sum), but with its weights and a sum over 2048 points ω0·L_cst dwarfs ω1·L_ptr (about 6 against
+    0.01 for a typical generated hand) and PAP barely moves the hand out of the object; the per-point mean restores
+    the balance the paper's PAP results imply (the official code's weights also let penetration dominate). Compared
+    by ``tools/compare_refine.py``."""
     consistency_on_prior: bool = True
     """Measure C″ against the hand's contact-prone prior vertices (paper) instead of all vertices (code)."""
     selection: SelectionConfig = SelectionConfig()
