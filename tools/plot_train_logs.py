@@ -1,7 +1,9 @@
 """Plot one loss column of several `c2g train` runs against the step (a running mean), into one PNG.
 
-    .venv/bin/python tools/plot_train_logs.py --column vertex --scale 100 --ylabel "vertex error (cm)" \
-        --run runs/grasp-cpu/train_log.csv "contact frame" --run runs/grasp-objframe/train_log.csv "object frame" \
+    .venv/bin/python tools/plot_train_logs.py --column vertex --scale 100 --ylabel "training vertex error (cm)" \
+        --title "GraspNet, cpu preset: object frame (paper) vs contact frame" \
+        --run docs/results/training/graspnet_object_frame.csv "object frame" \
+        --run docs/results/training/graspnet_contact_frame.csv "contact frame" \
         --out docs/images/graspnet_frame_curves.png
 """
 

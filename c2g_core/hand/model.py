@@ -139,6 +139,12 @@ class HandModel(torch.nn.Module):
         return int(self.v_template.shape[0])
 
     @property
+    def rest_wrist(self) -> Float[Tensor, "3"]:
+        """Rest position of the root joint J0 (mean shape): the pivot of ``global_orient``, so the posed wrist is at
+        ``J0 + transl``."""
+        return self.j_regressor[0] @ self.v_template
+
+    @property
     def part_names(self) -> tuple[str, ...]:
         return PART_NAMES
 

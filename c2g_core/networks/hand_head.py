@@ -63,7 +63,7 @@ def hand_from_rot6d(
         if frame is not None:
             fr = frame.rot.float()
             rotmats = torch.cat([(fr @ rotmats[:, 0])[:, None], rotmats[:, 1:]], dim=1)
-            j0 = (hand.j_regressor[0] @ hand.v_template).to(transl)
+            j0 = hand.rest_wrist.to(transl)
             transl = ((fr @ (j0 + transl)[..., None])[..., 0] + frame.origin.float()) - j0
         out = hand.forward_rotmats(rotmats, transl=transl)
         aa = matrix_to_axis_angle(rotmats)  # (B, 16, 3)

@@ -84,9 +84,7 @@ def format_rows(rows: dict[str, dict[str, float]]) -> str:
 
 
 def _refine_summary(cfg: dict) -> str:
-    r = cfg.get("refine") or {"steps": cfg.get("steps")}  # results.json files before the refine field
-    if "lr" not in r:
-        return f"{r['steps']} steps"
+    r = cfg["refine"]
     return (f"{r['steps']} Adam steps, lr {r['lr']:g}, weights {r['w_cst']:g}·L_cst ({r['consistency_reduction']} over "
             f"points) + {r['w_ptr']:g}·L_ptr + {r['w_reg']:g}·‖θ − θ0‖")  # fmt: skip
 

@@ -33,7 +33,7 @@ class AugmentConfig:
 
 def wrist_position(hand: HandModel) -> Float[Tensor, "3"]:
     """Rest position of the root joint J0 (mean shape), the pivot of ``global_orient``."""
-    return (hand.j_regressor[0] @ hand.v_template).float()
+    return hand.rest_wrist.float()
 
 
 def random_rotations(
