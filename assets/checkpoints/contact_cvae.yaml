@@ -1,6 +1,6 @@
 out: runs/contact-cpu
 data: assets/data/grasps
-resume: false
+resume: true
 hand: null
 flat_hand_mean: true
 trainer:
@@ -11,7 +11,7 @@ trainer:
   min_lr_ratio: 0.05
   weight_decay: 0.0
   epochs: 100000
-  max_steps: 2600
+  max_steps: 7500
   num_points: 1024
   augment:
     enabled: true
@@ -28,7 +28,7 @@ trainer:
   checkpoint_minutes: 10.0
   keep_checkpoints: 3
   grad_clip: null
-  progress: true
+  progress: false
 synthetic:
   num_train: 64
   num_val: 16

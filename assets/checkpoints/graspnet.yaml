@@ -1,6 +1,6 @@
 out: runs/grasp-cpu
 data: assets/data/grasps
-resume: false
+resume: true
 hand: null
 flat_hand_mean: true
 trainer:
@@ -11,7 +11,7 @@ trainer:
   min_lr_ratio: 0.05
   weight_decay: 0.0
   epochs: 100000
-  max_steps: 4000
+  max_steps: 6500
   num_points: 1024
   augment:
     enabled: true
@@ -28,7 +28,7 @@ trainer:
   checkpoint_minutes: 10.0
   keep_checkpoints: 3
   grad_clip: null
-  progress: true
+  progress: false
 synthetic:
   num_train: 64
   num_val: 16
@@ -75,7 +75,7 @@ model:
     pose: 0.1
     penetration: 5.0
     consistency: 0.05
-    joint_limit: 0.0
-contact_checkpoint: null
-recon_prob: 0.0
+    joint_limit: 0.05
+contact_checkpoint: assets/checkpoints/contact_cvae.safetensors
+recon_prob: 0.5
 recon_use_mean: false

@@ -5,10 +5,13 @@ hand: null
 flat_hand_mean: true
 trainer:
   batch_size: 32
-  lr: 0.0001
+  lr: 0.001
+  lr_schedule: cosine
+  warmup_steps: 200
+  min_lr_ratio: 0.05
   weight_decay: 0.0
   epochs: 100000
-  max_steps: 1500
+  max_steps: 3000
   num_points: 1024
   augment:
     enabled: true
@@ -22,7 +25,7 @@ trainer:
   val_every: 500
   val_max_batches: 20
   checkpoint_every: 500
-  checkpoint_minutes: 4.0
+  checkpoint_minutes: 10.0
   keep_checkpoints: 3
   grad_clip: null
   progress: false

@@ -6,7 +6,7 @@ import dataclasses
 from pathlib import Path
 
 from c2g_core.networks.contact_cvae import ContactCVAEConfig
-from c2g_core.networks.graspnet import GraspNetConfig
+from c2g_core.networks.graspnet import GraspLossWeights, GraspNetConfig
 from c2g_core.networks.param2mesh import Param2MeshConfig
 from c2g_core.networks.pointnet import PointNetEncoderConfig
 from c2g_core.train.config import ContactTrainConfig, GraspTrainConfig, Param2MeshTrainConfig, TrainerConfig
@@ -46,8 +46,10 @@ CONTACT_MODELS = {
 }
 GRASP_MODELS = {
     "paper": GraspNetConfig(encoder=_PAPER_ENC4),
-    # In the contact frame: equivariant by construction, which a CPU budget cannot learn from augmentation.
-    "cpu": GraspNetConfig(encoder=_CPU_ENC4, hidden_widths=(512, 256, 256, 128), frame="contact"),
+    # In the contact frame: equivariant by construction, which a CPU budget cannot learn from augmentation. The
+    # joint-limit term keeps the fingers anatomical; without it the penalty rose to 7 rad² (docs/model_card.md).
+    "cpu": GraspNetConfig(encoder=_CPU_ENC4, hidden_widths=(512, 256, 256, 128), frame="contact",
+                          weights=GraspLossWeights(joint_limit=0.05)),  # fmt: skip
     "smoke": GraspNetConfig(encoder=_SMOKE_ENC4, hidden_widths=(32, 32, 16, 16)),
 }
 PARAM2MESH_MODELS = {
