@@ -3,8 +3,9 @@
     .venv/bin/python tools/measure_models.py --split val --out docs/model_card_metrics.json
 
 ContactCVAE: hard Dice / IoU of the posterior-mean reconstruction against the GT map (prediction ≥ 0.5, GT ≥ 0.4),
-the mean pairwise Dice between samples z ~ N(0, I) of one object (lower = more diverse), and the share of sampled
-contact that lies within 1 cm of a GT contact of any grasp of that object ("graspable regions").
+overall and per object, the mean pairwise Dice between samples z ~ N(0, I) of one object (lower = more diverse),
+and the share of sampled contact that lies within 1 cm of a GT contact of any grasp of that object ("graspable
+regions").
 GraspNet fed the GT contact map, before refinement: mean vertex error (cm), penetration volume (cm³, shell voxels)
 and the share of hands touching the object (a vertex inside or within 5 mm).
 """
@@ -64,6 +65,7 @@ def main(args: Args) -> None:
         by_object[ds.object_id(int(i))].append(int(i))
     recipes = {r.object_id: r for rs in read_catalog("assets/data/objects.json").values() for r in rs}
     rec_dice, rec_iou, pair_dice, on_gt, vert_err, vols, touch = [], [], [], [], [], [], []
+    per_object: dict[str, list[float]] = defaultdict(list)
     g = torch.Generator().manual_seed(0)
     for oid, ids in by_object.items():
         samples = [ds[i] for i in ids]
@@ -77,6 +79,7 @@ def main(args: Args) -> None:
         gtb = (gt >= 0.4).numpy()
         for r, t in zip(rec, gtb):
             rec_dice.append(_dice(r, t))
+            per_object[oid].append(rec_dice[-1])
             rec_iou.append((float((r & t).sum()) + 1e-4) / (float((r | t).sum()) + 1e-4))
         pair_dice += [_dice(smp[a], smp[b]) for a in range(len(smp)) for b in range(a + 1, len(smp))]
         any_gt = gtb.any(0)
@@ -98,6 +101,7 @@ def main(args: Args) -> None:
         "graspnet_gt_contact_vertex_err_cm": float(np.mean(vert_err)),
         "graspnet_gt_contact_vol_cm3": float(np.mean(vols)),
         "graspnet_gt_contact_touch_pct": 100.0 * float(np.mean(touch)),
+        "contact_rec_dice_per_object": {k: float(np.mean(v)) for k, v in sorted(per_object.items())},
     }  # fmt: skip
     print(json.dumps(figures, indent=2))
     if args.out is not None:
