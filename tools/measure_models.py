@@ -4,8 +4,8 @@
 
 ContactCVAE: hard Dice / IoU of the posterior-mean reconstruction against the GT map (prediction ≥ 0.5, GT ≥ 0.4),
 overall and per object, the mean pairwise Dice between samples z ~ N(0, I) of one object (lower = more diverse),
-and the share of sampled contact that lies within 1 cm of a GT contact of any grasp of that object ("graspable
-regions").
+the share of sampled contact that lies within 1 cm of a GT contact of any grasp of that object ("graspable
+regions"), and the size of the sampled maps (median points ≥ 0.5, share of near-empty samples) beside the GT's.
 GraspNet fed the GT contact map, before refinement: mean vertex error (cm), penetration volume (cm³, shell voxels)
 and the share of hands touching the object (a vertex inside or within 5 mm).
 """
@@ -44,6 +44,8 @@ class Args:
     """Prior samples per object for the diversity figure."""
     max_grasps: int = 400
     """Measure at most this many grasps."""
+    empty_points: int = 10
+    """A prior sample with fewer points in contact (≥ 0.5) than this counts as empty."""
     out: Path | None = None
     """Write the figures as JSON here."""
 
@@ -65,6 +67,7 @@ def main(args: Args) -> None:
         by_object[ds.object_id(int(i))].append(int(i))
     recipes = {r.object_id: r for rs in read_catalog("assets/data/objects.json").values() for r in rs}
     rec_dice, rec_iou, pair_dice, on_gt, vert_err, vols, touch = [], [], [], [], [], [], []
+    sample_size, gt_size = [], []
     per_object: dict[str, list[float]] = defaultdict(list)
     g = torch.Generator().manual_seed(0)
     for oid, ids in by_object.items():
@@ -81,6 +84,8 @@ def main(args: Args) -> None:
             rec_dice.append(_dice(r, t))
             per_object[oid].append(rec_dice[-1])
             rec_iou.append((float((r & t).sum()) + 1e-4) / (float((r | t).sum()) + 1e-4))
+        sample_size += smp.sum(1).tolist()
+        gt_size += gtb.sum(1).tolist()
         pair_dice += [_dice(smp[a], smp[b]) for a in range(len(smp)) for b in range(a + 1, len(smp))]
         any_gt = gtb.any(0)
         p0 = pts[0].numpy()
@@ -98,6 +103,9 @@ def main(args: Args) -> None:
         "contact_rec_dice": float(np.mean(rec_dice)), "contact_rec_iou": float(np.mean(rec_iou)),
         "contact_sample_pairwise_dice": float(np.mean(pair_dice)) if pair_dice else None,
         "contact_samples_near_gt_contact": float(np.mean(on_gt)) if on_gt else None,
+        "contact_sample_points_median": float(np.median(sample_size)),
+        "contact_sample_empty_share": float(np.mean(np.asarray(sample_size) < args.empty_points)),
+        "contact_gt_points_median": float(np.median(gt_size)),
         "graspnet_gt_contact_vertex_err_cm": float(np.mean(vert_err)),
         "graspnet_gt_contact_vol_cm3": float(np.mean(vols)),
         "graspnet_gt_contact_touch_pct": 100.0 * float(np.mean(touch)),

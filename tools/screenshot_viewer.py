@@ -30,7 +30,7 @@ class Args:
     """Object to show."""
     out: Path = Path("docs/images/viewer.png")
     """Where to write the PNG."""
-    alpha: float = 0.35
+    alpha: float = 1.0
     """Position of the "A → B" slider in the shot."""
     width: int = 1280
     """Viewport width, pixels."""
