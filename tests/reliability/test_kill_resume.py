@@ -107,8 +107,10 @@ def test_training_killed_at_a_random_moment_resumes_bit_identically(tmp_path) ->
     ref_out, out = tmp_path / "ref", tmp_path / "run"
     ref = _start([*TRAIN, "--out", str(ref_out)], tmp_path / "ref.log")
     victim = _start([*TRAIN, "--out", str(out)], tmp_path / "victim.log")
-    _wait_until(lambda: len(_log_rows(out / "train_log.csv")) >= 1, victim, 120, "the first training step")
-    delay = rng.uniform(0.3, 4.0)
+    # The moment is drawn in steps (then a fraction of a step), not seconds, so it lands mid-run on any machine.
+    kill_step = rng.randint(3, 45)
+    _wait_until(lambda: len(_log_rows(out / "train_log.csv")) >= kill_step, victim, 120, f"step {kill_step}")
+    delay = rng.uniform(0.0, 0.05)
     time.sleep(delay)
     _kill(victim)
     rows_at_kill = len(_log_rows(out / "train_log.csv"))
@@ -141,4 +143,4 @@ def test_training_killed_at_a_random_moment_resumes_bit_identically(tmp_path) ->
     cols = [header.index(c) for c in header if c not in ("samples_per_s", "step_s")]
     ra, rb = _log_rows(ref_out / "train_log.csv"), _log_rows(out / "train_log.csv")
     assert [[r[i] for i in cols] for r in ra] == [[r[i] for i in cols] for r in rb], "logged losses differ"
-    print(f"train: killed after {delay:.2f} s at step {rows_at_kill}, resumed from step {saved_step}")
+    print(f"train: killed {delay:.3f} s after step {kill_step}, at step {rows_at_kill}, resumed from step {saved_step}")
