@@ -40,14 +40,15 @@ RefineMode = Literal["pap", "global", "none"]
 
 @dataclasses.dataclass(frozen=True)
 class RefineConfig:
-    """Refinement settings (defaults: the paper)."""
+    """Refinement settings (defaults: the paper's, except ``lr``, the official code's, and the mean reduction)."""
 
     mode: RefineMode = "pap"
     """'pap' (penetration-aware partial), 'global' (all parameters) or 'none'."""
     steps: int = 200
     """Adam steps."""
-    lr: float = 2e-4
-    """Adam learning rate."""
+    lr: float = 2e-3
+    """Adam learning rate: the official code's 2e-3 (the paper says 2e-4, which removes less penetration in 200 steps;
+    chosen on the val split, README "Refinement settings")."""
     w_cst: float = 0.1
     """Weight of the contact-consistency loss ‖C′ − C″‖² (reduced over points by ``consistency_reduction``)."""
     w_ptr: float = 2.0

@@ -33,7 +33,7 @@ class GenerateConfig:
     refine: Literal["pap", "global", "none"] = "pap"
     """Refinement: penetration-aware partial (the paper), global, or none (GraspNet's raw output)."""
     steps: int = 200
-    """Refinement steps (Adam, lr 2e-4)."""
+    """Refinement steps (Adam, lr 2e-3)."""
     units: Literal["m", "cm", "mm"] = "m"
     """Units of the object file; outputs are in metres in the file's own frame after this scale."""
     out: Path = Path("out/generate")
