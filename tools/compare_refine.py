@@ -17,11 +17,13 @@ from c2g_core.pipeline import GraspEngine
 from c2g_core.refine import RefineConfig
 from c2g_core.scripts.evaluate import EvalConfig, run_eval
 
+# Each variant pins its learning rate, so the table does not move when the default does (it was 2e-4, the paper's,
+# when the README tables were measured; it is now 2e-3).
 VARIANTS: dict[str, RefineConfig] = {
-    "paper (sum over points)": RefineConfig(consistency_reduction="sum"),
-    "mean over points (default)": RefineConfig(),
+    "paper (sum over points, lr 2e-4)": RefineConfig(consistency_reduction="sum", lr=2e-4),
+    "mean over points, lr 2e-4": RefineConfig(lr=2e-4),
     "mean, lr 1e-3": RefineConfig(lr=1e-3),
-    "mean, lr 2e-3 (official ObMan lr)": RefineConfig(lr=2e-3),
+    "mean, lr 2e-3 (official ObMan lr, the default)": RefineConfig(lr=2e-3),
 }
 
 
