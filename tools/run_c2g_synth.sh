@@ -1,10 +1,24 @@
 #!/usr/bin/env bash
 # C2G-Synth production run. Resumable: rerun this script (finished shards/objects are skipped).
-# Order: test and val first (their GT grasps are what the model card and `c2g eval` measure against; the first
-# four train shards already exist), then the remaining train shards.
+# Every line is one pass over a split's objects; a pass with --seed s > 0 writes shard_<i>_of_<n>_seed<s>.npz next
+# to the seed-0 shards, and the dataset reads them all (docs/dataset_card.md, "Passes").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=.venv/bin/python
-$PY -m c2g_core.scripts.data synth default --split test  --shard all/4  --grasps-per-object 20 --max-rounds 6
-$PY -m c2g_core.scripts.data synth default --split val   --shard all/3  --grasps-per-object 20 --max-rounds 6
-$PY -m c2g_core.scripts.data synth default --split train --shard all/53 --grasps-per-object 10 --max-rounds 4
+SYNTH="$PY -m c2g_core.scripts.data synth default"
+
+# Pass 1 (seed 0): test and val first (their GT grasps are what the model card and `c2g eval` measure against).
+$SYNTH --split test  --shard all/4  --grasps-per-object 20 --max-rounds 6
+$SYNTH --split val   --shard all/3  --grasps-per-object 20 --max-rounds 6
+
+# Top-up (seed 1) of the val/test objects that pass 1 left short of 20 grasps but with ≥ 10 in its 192 candidates,
+# i.e. the ones another 192 candidates can bring to 20 (the list is frozen: it was read off the pass-1 shards).
+$SYNTH --split val  --shard all/1 --seed 1 --grasps-per-object 10 --max-rounds 6 \
+  --object-ids proc_bottle_67084 proc_bowl_37537 proc_cellphone_01598 proc_wineglass_02400
+$SYNTH --split test --shard all/1 --seed 1 --grasps-per-object 10 --max-rounds 6 \
+  --object-ids proc_bottle_93499 proc_bowl_87499 proc_camera_85982 proc_cellphone_34428 \
+  proc_wineglass_66695 proc_wineglass_41794 pb_duck
+
+# Train: pass 1 (seed 0) gives ~8 grasps per object, pass 2 (seed 1) up to 20 more, ~11k in all (dataset card).
+$SYNTH --split train --shard all/53 --grasps-per-object 10 --max-rounds 4
+$SYNTH --split train --shard all/53 --seed 1 --grasps-per-object 20 --max-rounds 4

@@ -23,7 +23,6 @@ import dataclasses
 import hashlib
 import logging
 import os
-import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Callable
@@ -40,6 +39,7 @@ from c2g_core.structs import GraspSample
 from .catalog import DEFAULT_CATALOG_PATH, read_catalog
 from .formats import DatasetFormatError, DatasetNotFoundError, atomic_save_npy, atomic_save_npz
 from .grasp_export import points_seed
+from .grasp_store import list_shards
 from .objects import ObjectRecipe, make_object_mesh
 
 logger = logging.getLogger(__name__)
@@ -53,7 +53,6 @@ CACHE_VERSION = 1
 REQUIRED_SHARD_KEYS = ("object_id", "global_orient", "hand_pose", "transl")
 SYNTH_COMMAND = "c2g data synth"
 
-_SHARD_NAME = re.compile(r"^shard_(\d{3,})_of_(\d{3,})\.npz$")
 
 
 def default_cache_dir() -> Path:
@@ -154,7 +153,7 @@ class C2GSynthDataset(torch.utils.data.Dataset):
     ) -> None:
         self.split = split
         self.split_dir = Path(root) / split
-        shard_paths = sorted(p for p in self.split_dir.glob("shard_*_of_*.npz") if _SHARD_NAME.match(p.name))
+        shard_paths = list_shards(self.split_dir.parent, split)
         if not shard_paths:
             what = "does not exist" if not self.split_dir.is_dir() else "holds no shard_<i>_of_<n>.npz file"
             raise DatasetNotFoundError(

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from c2g_core.data.grasp_store import SHARD_RE, concat_columns, list_shards, read_npz
+from c2g_core.data.grasp_store import concat_columns, list_shards, parse_shard_name, read_npz
 
 
 def summarize_columns(cols: Mapping[str, np.ndarray]) -> dict:
@@ -34,16 +34,23 @@ def summarize_columns(cols: Mapping[str, np.ndarray]) -> dict:
 
 
 def summarize_split(root: Path, split: str) -> dict:
-    """Finished shards of a split plus the objects already checkpointed in the shard being made."""
+    """Finished shards of a split (all seed passes) plus the objects already checkpointed in shards being made.
+
+    ``passes`` maps each seed to ``{"done": finished shards, "total": shards of that pass}``.
+    """
     shards = list_shards(root, split)
     parts = [read_npz(p) for p in shards]
     cols = concat_columns(parts) if parts else None
-    total = int(SHARD_RE.search(shards[0].name).group(2)) if shards else None  # type: ignore[union-attr]
+    passes: dict[str, dict[str, int]] = {}
+    for p in shards:
+        _, count, seed = parse_shard_name(p.name)  # type: ignore[misc]
+        entry = passes.setdefault(str(seed), {"done": 0, "total": count})
+        entry["done"] += 1
     partial_objects = sorted(p.stem for p in (Path(root) / ".partial" / split).glob("shard_*/*.npz"))
     return {
         "split": split,
         "shards_done": len(shards),
-        "shards_total": total,
+        "passes": dict(sorted(passes.items(), key=lambda kv: int(kv[0]))),
         "per_shard": {p.name: int(len(c["object_id"])) for p, c in zip(shards, parts)},
         **(summarize_columns(cols) if cols is not None else {"grasps": 0, "objects": 0}),
         "in_progress_objects": partial_objects,

@@ -2,8 +2,11 @@
 
 Layout under a root (``assets/data/grasps``)::
 
-    <root>/<split>/shard_<i:03d>_of_<n:03d>.npz          final shard (written once, when every object is done)
-    <root>/.partial/<split>/shard_<i>_of_<n>/<object_id>.npz   per-object checkpoints (gitignored), removed after
+    <root>/<split>/shard_<i:03d>_of_<n:03d>[_seed<s>].npz          final shard (written once, when every object is done)
+    <root>/.partial/<split>/shard_<i>_of_<n>[_seed<s>]/<object_id>.npz   per-object checkpoints, removed after
+
+A split may hold several passes over its objects, one per synthesis seed: seed 0 names its shards without a
+suffix, seed ``s > 0`` appends ``_seed<s>``. Every pass is a complete, independently reproducible set of shards.
 
 Every file is an ``.npz`` (a zip of ``.npy`` arrays) written with fixed zip timestamps and no compression, to a
 temporary name and then ``os.replace``-d, so a killed run never leaves a half-written file and regenerating a
@@ -22,7 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-SHARD_RE = re.compile(r"shard_(\d{3})_of_(\d{3})\.npz$")
+SHARD_RE = re.compile(r"^shard_(\d{3})_of_(\d{3})(?:_seed([1-9]\d*))?\.npz$")
+"""Final shard file names; groups: index, count, seed (None for seed 0)."""
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
 GRASP_COLUMNS: dict[str, tuple[str, tuple[int, ...]]] = {
@@ -54,20 +58,34 @@ GRASP_COLUMNS: dict[str, tuple[str, tuple[int, ...]]] = {
 """Per-grasp columns of a shard: dtype and trailing shape (leading axis K = number of grasps)."""
 
 
-def shard_name(index: int, count: int) -> str:
-    """File name of shard ``index`` of ``count``."""
-    return f"shard_{index:03d}_of_{count:03d}.npz"
+def _stem(index: int, count: int, seed: int) -> str:
+    if seed < 0:
+        raise ValueError(f"synthesis seeds are ≥ 0, got {seed}")
+    return f"shard_{index:03d}_of_{count:03d}" + (f"_seed{seed}" if seed else "")
 
 
-def shard_path(root: Path, split: str, index: int, count: int) -> Path:
+def shard_name(index: int, count: int, seed: int = 0) -> str:
+    """File name of shard ``index`` of ``count`` of the pass made with ``seed``."""
+    return _stem(index, count, seed) + ".npz"
+
+
+def parse_shard_name(name: str) -> tuple[int, int, int] | None:
+    """(index, count, seed) of a final shard file name, or None when ``name`` is not one."""
+    m = SHARD_RE.search(name)
+    return (int(m.group(1)), int(m.group(2)), int(m.group(3) or 0)) if m else None
+
+
+def shard_path(root: Path, split: str, index: int, count: int, seed: int = 0) -> Path:
     """Path of a final shard."""
-    return Path(root) / split / shard_name(index, count)
+    return Path(root) / split / shard_name(index, count, seed)
 
 
-def partial_dir(root: Path, split: str, index: int, count: int, work_dir: Path | None = None) -> Path:
+def partial_dir(
+    root: Path, split: str, index: int, count: int, work_dir: Path | None = None, seed: int = 0
+) -> Path:
     """Folder of the per-object checkpoints of one shard."""
     base = Path(work_dir) if work_dir is not None else Path(root) / ".partial"
-    return base / split / f"shard_{index:03d}_of_{count:03d}"
+    return base / split / _stem(index, count, seed)
 
 
 def write_npz_atomic(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
@@ -120,7 +138,7 @@ def read_meta(arrays: Mapping[str, np.ndarray]) -> dict:
 
 
 def list_shards(root: Path, split: str) -> list[Path]:
-    """Final shard files of a split, sorted by name."""
+    """Final shard files of a split (every seed pass), sorted by name."""
     folder = Path(root) / split
     if not folder.is_dir():
         return []

@@ -4,7 +4,8 @@ A split's objects (catalog order) go to shards by ``k % n``. Each object is synt
 ``hands_per_object`` optimised hands until ``grasps_per_object`` pass the physics filter or ``max_rounds`` is
 reached; its kept grasps (at most ``grasps_per_object``, chosen round-robin over grasp types by energy) are
 checkpointed to a per-object partial file. When every object of a shard has one, the shard is written once and
-the partial files are removed. A rerun skips finished shards and finished objects. The seed of round ``r`` of an
+the partial files are removed. A rerun skips finished shards and finished objects. Another ``seed`` is another pass
+over the same objects, stored in its own shards next to the first. The seed of round ``r`` of an
 object is derived from the global seed and the object id, so results do not depend on order or worker count;
 torch runs with a fixed number of threads per worker.
 """
@@ -49,7 +50,9 @@ class SynthConfig:
     shard: str = "all/1"
     """Shard(s) to make, ``i/n`` (shard i of n; objects k with k % n == i) or ``all/n`` (every shard of n)."""
     seed: int = 0
-    """Global seed; each object's seeds derive from it and the object id."""
+    """Global seed (≥ 0); each object's seeds derive from it and the object id. Each seed is its own pass over
+    the split's objects: seed 0 writes ``shard_<i>_of_<n>.npz``, seed s > 0 ``shard_<i>_of_<n>_seed<s>.npz``, and
+    the dataset reads every pass, so a second seed adds grasps to objects that already have some."""
     grasps_per_object: int = 10
     """Kept grasps wanted per object (at most this many are stored)."""
     hands_per_object: int = 32
@@ -233,13 +236,13 @@ def run_synth(cfg: SynthConfig) -> list[Path]:
     recipes = split_objects(cfg)
     done: list[Path] = []
     for i in indices:
-        final = gs.shard_path(cfg.out, cfg.split, i, count)
+        final = gs.shard_path(cfg.out, cfg.split, i, count, cfg.seed)
         if final.is_file():
             logger.info("shard %s exists, skipped", final)
             done.append(final)
             continue
         members = [r for k, r in enumerate(recipes) if k % count == i]
-        pdir = gs.partial_dir(cfg.out, cfg.split, i, count, cfg.work_dir)
+        pdir = gs.partial_dir(cfg.out, cfg.split, i, count, cfg.work_dir, seed=cfg.seed)
         pdir.mkdir(parents=True, exist_ok=True)
         _check_partial_config(pdir, cfg)
         jobs = [(r, cfg, str(pdir / f"{r.object_id}.npz")) for r in members

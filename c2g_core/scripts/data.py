@@ -133,7 +133,9 @@ def print_stats(cfg: StatsCommand) -> None:
 
     report = {split: summarize_split(cfg.root, split) for split in cfg.splits}
     for split, r in report.items():
-        shards = f"{r['shards_done']}/{r['shards_total'] or '?'} shards"
+        passes = [f"{p['done']}/{p['total']} shards" + (f" (seed {s})" if s != "0" else "")
+                  for s, p in r["passes"].items()]
+        shards = ", ".join(passes) or "0 shards"
         line = f"{split:5s}: {shards}, {r['grasps']} grasps on {r['objects']} objects"
         if r["grasps"]:
             g = r["grasps_per_object"]

@@ -154,6 +154,18 @@ def test_npz_writer_is_deterministic(tmp_path: Path) -> None:
     assert not list(tmp_path.glob(".*tmp"))
 
 
+def test_shard_names_carry_the_seed_pass() -> None:
+    assert gs.shard_name(3, 53) == "shard_003_of_053.npz"  # seed 0 keeps the original name
+    assert gs.shard_name(3, 53, seed=2) == "shard_003_of_053_seed2.npz"
+    for args in ((3, 53, 0), (3, 53, 2), (0, 1, 17)):
+        assert gs.parse_shard_name(gs.shard_name(*args)) == args
+    for other in ("shard_003_of_053_seed0.npz", "shard_003_of_053.npz.tmp", "xshard_003_of_053.npz", "a.npz"):
+        assert gs.parse_shard_name(other) is None, other
+    assert gs.partial_dir(Path("r"), "train", 3, 53, seed=2) == Path("r/.partial/train/shard_003_of_053_seed2")
+    with pytest.raises(ValueError, match="≥ 0"):
+        gs.shard_name(0, 1, seed=-1)
+
+
 def test_parse_shard() -> None:
     assert synth_run.parse_shard("2/5") == ([2], 5)
     assert synth_run.parse_shard("all/3") == ([0, 1, 2], 3)
@@ -236,6 +248,30 @@ def test_smoke_resumes_after_interruption(smoke_shard: Path, smoke_cfg, tmp_path
     path.unlink()
     with pytest.raises(RuntimeError, match="other settings"):
         synth_run.run_synth(cfg)
+
+
+def test_a_second_seed_is_a_second_pass_next_to_the_first(smoke_shard: Path, smoke_cfg, tmp_path: Path) -> None:
+    from c2g_core.data.datasets import C2GSynthDataset
+    from c2g_core.data.grasp_stats import summarize_split
+
+    root = tmp_path / "grasps"
+    (root / "test").mkdir(parents=True)
+    first = root / "test" / smoke_shard.name
+    first.write_bytes(smoke_shard.read_bytes())
+    cfg = dataclasses.replace(smoke_cfg, out=root, seed=1)
+    second = synth_run.run_synth(cfg)[0]
+    assert second == gs.shard_path(root, "test", 0, 1, seed=1) and second.name == "shard_000_of_001_seed1.npz"
+    assert first.read_bytes() == smoke_shard.read_bytes()  # the seed-0 pass is left alone
+    a, b = gs.read_npz(first), gs.read_npz(second)
+    assert gs.read_meta(b)["seed"] == 1 and len(b["object_id"]) >= 1
+    assert not any(np.array_equal(x, y) for x in a["transl"] for y in b["transl"])  # other candidates, not copies
+    assert gs.list_shards(root, "test") == [first, second]
+    assert len(gs.load_split_grasps(root, "test")["object_id"]) == len(a["object_id"]) + len(b["object_id"])
+    r = summarize_split(root, "test")
+    assert r["passes"] == {"0": {"done": 1, "total": 1}, "1": {"done": 1, "total": 1}}
+    ds = C2GSynthDataset("test", root=root, num_points=64, cache_dir=tmp_path / "cache")
+    assert ds.shard_paths == [first, second] and len(ds) == len(a["object_id"]) + len(b["object_id"])
+    assert synth_run.run_synth(cfg) == [second]  # rerunning the pass skips it
 
 
 def test_export_format(smoke_shard: Path, hand, tmp_path: Path) -> None:
