@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
+from c2g_core.data.catalog import read_catalog
 from c2g_core.data.grasp_store import concat_columns, list_shards, parse_shard_name, read_npz
 
 
@@ -33,10 +34,20 @@ def summarize_columns(cols: Mapping[str, np.ndarray]) -> dict:
     return out
 
 
-def summarize_split(root: Path, split: str) -> dict:
+def coverage(cols: Mapping[str, np.ndarray] | None, object_ids: Sequence[str], bars: Sequence[int] = (10, 20)) -> dict:
+    """How many of a split's catalog objects have at least ``bar`` grasps, for each bar (the dataset's size bars)."""
+    counts = Counter(cols["object_id"].tolist()) if cols is not None else Counter()
+    return {
+        "catalog_objects": len(object_ids),
+        "objects_with_at_least": {str(b): sum(counts.get(o, 0) >= b for o in object_ids) for b in bars},
+    }
+
+
+def summarize_split(root: Path, split: str, catalog: Path | None = None) -> dict:
     """Finished shards of a split (all seed passes) plus the objects already checkpointed in shards being made.
 
-    ``passes`` maps each seed to ``{"done": finished shards, "total": shards of that pass}``.
+    ``passes`` maps each seed to ``{"done": finished shards, "total": shards of that pass}``. With a ``catalog``
+    the summary also counts the split's objects that reach the size bars (:func:`coverage`).
     """
     shards = list_shards(root, split)
     parts = [read_npz(p) for p in shards]
@@ -54,4 +65,5 @@ def summarize_split(root: Path, split: str) -> dict:
         "per_shard": {p.name: int(len(c["object_id"])) for p, c in zip(shards, parts)},
         **(summarize_columns(cols) if cols is not None else {"grasps": 0, "objects": 0}),
         "in_progress_objects": partial_objects,
+        **(coverage(cols, [r.object_id for r in read_catalog(catalog).get(split, [])]) if catalog is not None else {}),
     }

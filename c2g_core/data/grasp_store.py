@@ -138,14 +138,19 @@ def read_meta(arrays: Mapping[str, np.ndarray]) -> dict:
 
 
 def list_shards(root: Path, split: str) -> list[Path]:
-    """Final shard files of a split (every seed pass), sorted by name."""
+    """Final shard files of a split, pass by pass (seed 0 first), then by shard count and index.
+
+    Adding a pass appends its grasps after the earlier ones, so whatever reads "the first K grasps" of an object
+    keeps reading the same ones.
+    """
     folder = Path(root) / split
     if not folder.is_dir():
         return []
-    return sorted(p for p in folder.iterdir() if SHARD_RE.search(p.name))
+    keyed = [(key, p) for p in folder.iterdir() if (key := parse_shard_name(p.name)) is not None]
+    return [p for _, p in sorted(keyed, key=lambda kp: (kp[0][2], kp[0][1], kp[0][0]))]
 
 
 def load_split_grasps(root: Path, split: str) -> dict[str, np.ndarray]:
-    """All grasps of a split (every final shard, in name order) as one column dict."""
+    """All grasps of a split (every final shard, in :func:`list_shards` order) as one column dict."""
     shards = [read_npz(p) for p in list_shards(root, split)]
     return concat_columns(shards)

@@ -18,7 +18,9 @@ import json
 import logging
 import multiprocessing
 import shutil
+import tempfile
 import time
+import typing
 from collections import Counter
 from collections.abc import Iterator
 from pathlib import Path
@@ -239,35 +241,103 @@ def run_synth(cfg: SynthConfig) -> list[Path]:
         final = gs.shard_path(cfg.out, cfg.split, i, count, cfg.seed)
         if final.is_file():
             logger.info("shard %s exists, skipped", final)
-            done.append(final)
-            continue
-        members = [r for k, r in enumerate(recipes) if k % count == i]
-        pdir = gs.partial_dir(cfg.out, cfg.split, i, count, cfg.work_dir, seed=cfg.seed)
-        pdir.mkdir(parents=True, exist_ok=True)
-        _check_partial_config(pdir, cfg)
-        jobs = [(r, cfg, str(pdir / f"{r.object_id}.npz")) for r in members
-                if not (pdir / f"{r.object_id}.npz").is_file()]  # fmt: skip
-        bar = tqdm(total=len(members), initial=len(members) - len(jobs), desc=f"{cfg.split} {i}/{count}",
-                   disable=not cfg.progress, dynamic_ncols=True)  # fmt: skip
-        t0, kept, cand, accs = time.time(), 0, 0, []
-        for st in _iter_results(jobs, cfg):
-            kept, cand = kept + st["kept"], cand + st["candidates"]
-            accs.append(st["acceptance"])
-            bar.update(1)
-            bar.set_postfix(grasps_s=f"{kept / max(time.time() - t0, 1e-9):.3f}", kept=kept,
-                            pass_rate=f"{kept / max(cand, 1):.2f}", accept=f"{np.mean(accs):.2f}")  # fmt: skip
-            logger.info("object %s: kept %d of %d candidates in %.0f s (reasons %s)", st["object_id"], st["kept"],
-                        st["candidates"], st["seconds"], st["reasons"])  # fmt: skip
-        bar.close()
-        parts, stats = [], []
-        for r in members:
-            arr = gs.read_npz(pdir / f"{r.object_id}.npz")
-            stats.append(gs.read_meta(arr)["stats"])
-            parts.append(arr)
-        meta = {"version": SYNTH_VERSION, "split": cfg.split, "shard": [i, count], "seed": cfg.seed,
-                "config": content_config(cfg), "objects": [r.object_id for r in members], "stats": stats}  # fmt: skip
-        gs.write_npz_atomic(final, {**gs.concat_columns(parts), "meta_json": gs.meta_array(meta)})
-        shutil.rmtree(pdir)
-        logger.info("wrote %s (%d grasps)", final, sum(s["kept"] for s in stats))
+        else:
+            _make_shard(cfg, i, count, [r for k, r in enumerate(recipes) if k % count == i])
         done.append(final)
     return done
+
+
+def _make_shard(cfg: SynthConfig, i: int, count: int, members: list[ObjectRecipe]) -> Path:
+    """Synthesise the missing objects of shard ``i`` of ``count`` (checkpointing each), then write the shard."""
+    final = gs.shard_path(cfg.out, cfg.split, i, count, cfg.seed)
+    pdir = gs.partial_dir(cfg.out, cfg.split, i, count, cfg.work_dir, seed=cfg.seed)
+    pdir.mkdir(parents=True, exist_ok=True)
+    _check_partial_config(pdir, cfg)
+    jobs = [(r, cfg, str(pdir / f"{r.object_id}.npz")) for r in members
+            if not (pdir / f"{r.object_id}.npz").is_file()]  # fmt: skip
+    bar = tqdm(total=len(members), initial=len(members) - len(jobs), desc=f"{cfg.split} {i}/{count}",
+               disable=not cfg.progress, dynamic_ncols=True)  # fmt: skip
+    t0, kept, cand, accs = time.time(), 0, 0, []
+    for st in _iter_results(jobs, cfg):
+        kept, cand = kept + st["kept"], cand + st["candidates"]
+        accs.append(st["acceptance"])
+        bar.update(1)
+        bar.set_postfix(grasps_s=f"{kept / max(time.time() - t0, 1e-9):.3f}", kept=kept,
+                        pass_rate=f"{kept / max(cand, 1):.2f}", accept=f"{np.mean(accs):.2f}")  # fmt: skip
+        logger.info("object %s: kept %d of %d candidates in %.0f s (reasons %s)", st["object_id"], st["kept"],
+                    st["candidates"], st["seconds"], st["reasons"])  # fmt: skip
+    bar.close()
+    parts, stats = [], []
+    for r in members:
+        arr = gs.read_npz(pdir / f"{r.object_id}.npz")
+        stats.append(gs.read_meta(arr)["stats"])
+        parts.append(arr)
+    meta = {"version": SYNTH_VERSION, "split": cfg.split, "shard": [i, count], "seed": cfg.seed,
+            "config": content_config(cfg), "objects": [r.object_id for r in members], "stats": stats}  # fmt: skip
+    gs.write_npz_atomic(final, {**gs.concat_columns(parts), "meta_json": gs.meta_array(meta)})
+    shutil.rmtree(pdir)
+    logger.info("wrote %s (%d grasps)", final, sum(s["kept"] for s in stats))
+    return final
+
+
+# ----------------------------------------------------------------------------- regeneration check
+def _dataclass_from_json(cls: type, data: dict):
+    """Rebuild a (nested) frozen config dataclass from its JSON form; fields absent from ``data`` keep defaults."""
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ValueError(f"{cls.__name__} has no field(s) {unknown}: the shard was made by another c2g version")
+    kw = {}
+    for name, value in data.items():
+        t = hints[name]
+        if dataclasses.is_dataclass(t):
+            value = _dataclass_from_json(t, value)
+        elif typing.get_origin(t) is tuple and isinstance(value, list):
+            value = tuple(value)
+        kw[name] = value
+    return cls(**kw)
+
+
+def config_from_meta(meta: dict, **speed) -> SynthConfig:
+    """The :class:`SynthConfig` a shard was made with, from its ``meta_json``.
+
+    ``speed`` sets the fields that do not decide content (``out``, ``work_dir``, ``workers``, ``progress``,
+    ``catalog``). Raises ``ValueError`` when the shard was made by another synthesis version.
+    """
+    if meta.get("version") != SYNTH_VERSION:
+        raise ValueError(f"the shard was made by synthesis version {meta.get('version')!r}, this is {SYNTH_VERSION!r}")
+    cfg = dataclasses.replace(_dataclass_from_json(SynthConfig, meta["config"]), **speed)
+    if content_config(cfg) != meta["config"]:
+        raise ValueError("the recorded settings do not round-trip through SynthConfig")
+    return cfg
+
+
+def verify_shard(path: Path, workers: int = 2, catalog: Path = DEFAULT_CATALOG_PATH, progress: bool = True,
+                 work_dir: Path | None = None) -> list[str]:  # fmt: skip
+    """Regenerate a finished shard from the settings and object list recorded in it, and compare.
+
+    The shard is remade from scratch in a temporary folder (``work_dir``, or one under the system temp dir),
+    with the recorded config, seed, shard index and objects.
+
+    Returns:
+        The names of the arrays that differ (``meta_json`` included); empty when the files are byte-identical.
+    """
+    path = Path(path)
+    ref = gs.read_npz(path)
+    meta = gs.read_meta(ref)
+    i, count = meta["shard"]
+    by_id = {r.object_id: r for r in read_catalog(catalog)[meta["split"]]}
+    missing = [o for o in meta["objects"] if o not in by_id]
+    if missing:
+        raise ValueError(f"{path}: objects {missing[:5]} are not in the {meta['split']} split of {catalog}")
+    with tempfile.TemporaryDirectory(prefix="c2g-verify-", dir=work_dir) as tmp:
+        cfg = config_from_meta(meta, out=Path(tmp), work_dir=None, workers=workers, progress=progress,
+                               catalog=Path(catalog))  # fmt: skip
+        fresh_path = _make_shard(cfg, i, count, [by_id[o] for o in meta["objects"]])
+        if fresh_path.read_bytes() == path.read_bytes():
+            return []
+        fresh = gs.read_npz(fresh_path)
+    keys = sorted(set(ref) | set(fresh))
+    same = lambda a, b: a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()  # noqa: E731 (NaN-safe)
+    return [k for k in keys if k not in ref or k not in fresh or not same(ref[k], fresh[k])]
