@@ -52,9 +52,9 @@ class SynthConfig:
     shard: str = "all/1"
     """Shard(s) to make, ``i/n`` (shard i of n; objects k with k % n == i) or ``all/n`` (every shard of n)."""
     seed: int = 0
-    """Global seed (≥ 0); each object's seeds derive from it and the object id. Each seed is its own pass over
-    the split's objects: seed 0 writes ``shard_<i>_of_<n>.npz``, seed s > 0 ``shard_<i>_of_<n>_seed<s>.npz``, and
-    the dataset reads every pass, so a second seed adds grasps to objects that already have some."""
+    """Seed (≥ 0) of this pass over the split; s > 0 writes ``shard_<i>_of_<n>_seed<s>.npz`` beside seed 0's."""
+    # Each object's round seeds derive from it and the object id; the dataset reads every pass, so a second seed
+    # adds grasps to objects that already have some.
     grasps_per_object: int = 10
     """Kept grasps wanted per object (at most this many are stored)."""
     hands_per_object: int = 32
