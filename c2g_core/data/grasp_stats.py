@@ -7,6 +7,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from c2g_core.data.catalog import read_catalog
 from c2g_core.data.grasp_store import concat_columns, list_shards, parse_shard_name, read_npz
@@ -34,6 +35,44 @@ def summarize_columns(cols: Mapping[str, np.ndarray]) -> dict:
     return out
 
 
+APPROACH_SIDES: tuple[str, ...] = ("+x", "-x", "+y", "-y", "+z", "-z")
+"""Sides of the object (its centred frame; +z is up for the procedural objects) a hand can come from."""
+
+
+def approach_sides(global_orient: np.ndarray, palmar_rest: np.ndarray) -> np.ndarray:
+    """(K, 3) unit vectors from the object towards the hand: minus the posed palm normal (the palm faces the object).
+
+    Args:
+        global_orient: (K, 3) axis-angle global rotations of the grasps.
+        palmar_rest: (3,) palm normal of the hand at rest (out of the palm), e.g. from
+            :func:`c2g_core.hand.anatomy.palm_axes`.
+    """
+    rot = Rotation.from_rotvec(np.asarray(global_orient, dtype=np.float64).reshape(-1, 3))
+    return -rot.apply(np.asarray(palmar_rest, dtype=np.float64))
+
+
+def approach_summary(object_ids: np.ndarray, sides: np.ndarray, min_grasps: int = 5) -> dict:
+    """How the approach directions spread: the share of grasps per side, and per object the mean resultant length.
+
+    The mean resultant length of an object's unit approach vectors is 1 when every hand comes from the same
+    direction and near 0 when they come from all round; the median is over objects with ``min_grasps`` or more.
+    """
+    if len(sides) == 0:
+        return {}
+    axis = np.abs(sides).argmax(axis=1)
+    sign = np.take_along_axis(sides, axis[:, None], axis=1)[:, 0] < 0
+    label = 2 * axis + sign  # index into APPROACH_SIDES
+    shares = {name: float(100.0 * np.mean(label == i)) for i, name in enumerate(APPROACH_SIDES)}
+    ids = np.asarray(object_ids).astype(str)
+    lengths = [float(np.linalg.norm(sides[ids == o].mean(axis=0))) for o in sorted(set(ids))
+               if int((ids == o).sum()) >= min_grasps]  # fmt: skip
+    return {
+        "approach_side_pct": shares,
+        "approach_resultant_median": float(np.median(lengths)) if lengths else None,
+        "approach_objects_measured": len(lengths),
+    }
+
+
 def coverage(cols: Mapping[str, np.ndarray] | None, object_ids: Sequence[str], bars: Sequence[int] = (10, 20)) -> dict:
     """How many of a split's catalog objects have at least ``bar`` grasps, for each bar (the dataset's size bars)."""
     counts = Counter(cols["object_id"].tolist()) if cols is not None else Counter()
@@ -43,11 +82,14 @@ def coverage(cols: Mapping[str, np.ndarray] | None, object_ids: Sequence[str], b
     }
 
 
-def summarize_split(root: Path, split: str, catalog: Path | None = None) -> dict:
+def summarize_split(
+    root: Path, split: str, catalog: Path | None = None, palmar_rest: np.ndarray | None = None
+) -> dict:
     """Finished shards of a split (all seed passes) plus the objects already checkpointed in shards being made.
 
     ``passes`` maps each seed to ``{"done": finished shards, "total": shards of that pass}``. With a ``catalog``
-    the summary also counts the split's objects that reach the size bars (:func:`coverage`).
+    the summary also counts the split's objects that reach the size bars (:func:`coverage`); with the hand's rest
+    palm normal ``palmar_rest`` it summarises the approach directions (:func:`approach_summary`).
     """
     shards = list_shards(root, split)
     parts = [read_npz(p) for p in shards]
@@ -66,4 +108,6 @@ def summarize_split(root: Path, split: str, catalog: Path | None = None) -> dict
         **(summarize_columns(cols) if cols is not None else {"grasps": 0, "objects": 0}),
         "in_progress_objects": partial_objects,
         **(coverage(cols, [r.object_id for r in read_catalog(catalog).get(split, [])]) if catalog is not None else {}),
-    }
+        **(approach_summary(cols["object_id"], approach_sides(cols["global_orient"], palmar_rest))
+           if palmar_rest is not None and cols is not None else {}),
+    }  # fmt: skip

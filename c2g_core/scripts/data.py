@@ -148,8 +148,12 @@ def print_stats(cfg: StatsCommand) -> None:
     import json  # noqa: PLC0415
 
     from c2g_core.data.grasp_stats import summarize_split  # noqa: PLC0415
+    from c2g_core.hand import default_hand  # noqa: PLC0415
+    from c2g_core.hand.anatomy import palm_axes  # noqa: PLC0415
 
-    report = {split: summarize_split(cfg.root, split, cfg.catalog) for split in cfg.splits}
+    hand = default_hand()  # the shards' hand model; its rest palm normal orients the approach directions
+    palmar = palm_axes((hand.j_regressor @ hand.v_template).double().numpy())[2]
+    report = {split: summarize_split(cfg.root, split, cfg.catalog, palmar) for split in cfg.splits}
     for split, r in report.items():
         passes = [f"{p['done']}/{p['total']} shards" + (f" (seed {s})" if s != "0" else "")
                   for s, p in r["passes"].items()]
@@ -159,6 +163,11 @@ def print_stats(cfg: StatsCommand) -> None:
             g = r["grasps_per_object"]
             line += (f" ({g['min']}–{g['max']} per object); vol {r['vol_cm3']['mean']:.2f} cm³, "
                      f"SD {r['sd_cm']['mean']:.2f} cm, ε > 0 {r['eps_positive_pct']:.0f} %; types {r['grasp_types']}")
+        if r.get("approach_side_pct"):
+            sides = " ".join(f"{k} {v:.0f}" for k, v in r["approach_side_pct"].items())
+            line += f"; approach side % {sides}"
+            if r["approach_resultant_median"] is not None:
+                line += f", per-object resultant {r['approach_resultant_median']:.2f}"
         if r.get("catalog_objects"):
             bars = ", ".join(f"≥ {b}: {n}" for b, n in r["objects_with_at_least"].items())
             line += f"; of its {r['catalog_objects']} objects {bars}"

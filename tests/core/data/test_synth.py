@@ -358,7 +358,28 @@ def test_stats_summarise_the_smoke_shard(smoke_shard: Path, capsys) -> None:
     out = capsys.readouterr().out
     assert f"{r['grasps']} grasps on {r['objects']} objects" in out
     n_test = len(read_catalog(synth_run.DEFAULT_CATALOG_PATH)["test"])
-    assert f"of its {n_test} objects ≥ 10: " in out
+    assert f"of its {n_test} objects ≥ 10: " in out and "approach side % +x " in out
+    assert sum(summarize_split(root, split, palmar_rest=np.array([0.0, 0, 1]))["approach_side_pct"].values()) == (
+        pytest.approx(100.0)
+    )
+
+
+def test_approach_sides_and_their_spread() -> None:
+    from c2g_core.data.grasp_stats import approach_sides, approach_summary
+
+    palmar = np.array([0.0, 0.0, 1.0])  # palm faces +z at rest
+    orient = np.array([[0.0, 0.0, 0.0], [np.pi, 0.0, 0.0], [0.0, np.pi / 2, 0.0]])
+    sides = approach_sides(orient, palmar)
+    np.testing.assert_allclose(sides, [[0, 0, -1], [0, 0, 1], [-1, 0, 0]], atol=1e-12)  # palm down: hand from above
+    ids = np.array(["a"] * 3)
+    r = approach_summary(ids, sides, min_grasps=3)
+    assert r["approach_side_pct"]["-z"] == pytest.approx(100 / 3) and r["approach_side_pct"]["+y"] == 0.0
+    assert r["approach_resultant_median"] == pytest.approx(np.linalg.norm(sides.mean(0)))
+    same = approach_summary(np.array(["b"] * 5), np.tile([0.0, 0.0, 1.0], (5, 1)))
+    opposite = approach_summary(np.array(["c"] * 6), np.array([[1.0, 0, 0], [-1.0, 0, 0]] * 3))
+    assert same["approach_resultant_median"] == pytest.approx(1.0) and same["approach_side_pct"]["+z"] == 100.0
+    assert opposite["approach_resultant_median"] == pytest.approx(0.0, abs=1e-12)
+    assert approach_summary(np.array(["d"] * 2), sides[:2])["approach_objects_measured"] == 0  # too few grasps
 
 
 def test_coverage_counts_objects_at_each_bar() -> None:
