@@ -42,6 +42,8 @@ class Args:
     """Object points per sample."""
     samples: int = 8
     """Prior samples per object for the diversity figure."""
+    temperature: float = 1.0
+    """Scale of the prior samples, z ~ N(0, τ² I) (1: the prior the networks use)."""
     max_grasps: int = 400
     """Measure at most this many grasps."""
     empty_points: int = 10
@@ -77,7 +79,7 @@ def main(args: Args) -> None:
         with torch.no_grad():
             mu, _ = cvae.encode(pts, gt)
             rec = (cvae.decode(pts, mu) >= 0.5).numpy()
-            smp = (cvae.sample(pts[:1], args.samples, generator=g)[0] >= 0.5).numpy()
+            smp = (cvae.sample(pts[:1], args.samples, generator=g, temperature=args.temperature)[0] >= 0.5).numpy()
             pred = grasp(pts, gt)
         gtb = (gt >= 0.4).numpy()
         for r, t in zip(rec, gtb):
@@ -99,7 +101,7 @@ def main(args: Args) -> None:
         vols += measure_penetration(obj, pred.vertices.numpy(), hand.faces.numpy()).vol_cm3.tolist()
         touch += grasps_in_contact(obj, pred.vertices.numpy()).tolist()
     figures = {
-        "split": args.split, "grasps": int(n), "objects": len(by_object),
+        "split": args.split, "grasps": int(n), "objects": len(by_object), "prior_temperature": args.temperature,
         "contact_rec_dice": float(np.mean(rec_dice)), "contact_rec_iou": float(np.mean(rec_iou)),
         "contact_sample_pairwise_dice": float(np.mean(pair_dice)) if pair_dice else None,
         "contact_samples_near_gt_contact": float(np.mean(on_gt)) if on_gt else None,

@@ -156,12 +156,14 @@ class ContactCVAE(nn.Module):
         points: Float[Tensor, "batch num_points 3"] | ConditionFeatures,
         num_samples: int,
         generator: torch.Generator | None = None,
+        temperature: float = 1.0,
     ) -> Float[Tensor, "batch num_samples num_points"]:
-        """Draw ``num_samples`` contact maps per cloud with z ~ N(0, I) (``generator`` on the model's device)."""
+        """Draw ``num_samples`` contact maps per cloud with z ~ N(0, τ² I), τ = ``temperature`` (1: the prior;
+        ``generator`` on the model's device)."""
         cond = points if isinstance(points, ConditionFeatures) else self.condition(points)
         b, n = cond.local.shape[:2]
         dev = cond.local.device
-        z = torch.randn(b * num_samples, self.latent_dim, generator=generator, device=dev)
+        z = temperature * torch.randn(b * num_samples, self.latent_dim, generator=generator, device=dev)
         rep = ConditionFeatures(
             local=cond.local.repeat_interleave(num_samples, 0),
             global_feat=cond.global_feat.repeat_interleave(num_samples, 0),

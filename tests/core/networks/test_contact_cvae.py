@@ -34,6 +34,14 @@ def test_cached_condition_decodes_identically_and_sampling_is_seeded():
     b = m.sample(pts, 3, torch.Generator().manual_seed(1))
     assert torch.allclose(a, b, atol=1e-6)
     assert not torch.allclose(a[:, 0], a[:, 1])
+    # z ~ N(0, τ² I): τ scales the same draw; τ = 0 decodes z = 0 for every sample
+    g = torch.Generator().manual_seed(1)
+    hot = m.sample(cond, 3, g, temperature=2.0)
+    z2 = 2.0 * torch.randn(6, 8, generator=torch.Generator().manual_seed(1))
+    rep = ConditionFeatures(cond.local.repeat_interleave(3, 0), cond.global_feat.repeat_interleave(3, 0))
+    assert torch.allclose(hot, m.decode(rep, z2).reshape(2, 3, -1), atol=1e-6)
+    cold = m.sample(cond, 3, temperature=0.0)
+    assert torch.allclose(cold, m.decode(cond, torch.zeros(2, 8))[:, None].expand_as(cold), atol=1e-6)
 
 
 def test_decoder_split_first_layer_equals_a_linear_on_the_concatenation():
