@@ -339,5 +339,9 @@ def verify_shard(path: Path, workers: int = 2, catalog: Path = DEFAULT_CATALOG_P
             return []
         fresh = gs.read_npz(fresh_path)
     keys = sorted(set(ref) | set(fresh))
-    same = lambda a, b: a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()  # noqa: E731 (NaN-safe)
-    return [k for k in keys if k not in ref or k not in fresh or not same(ref[k], fresh[k])]
+    return [k for k in keys if k not in ref or k not in fresh or not _same_bytes(ref[k], fresh[k])]
+
+
+def _same_bytes(a: np.ndarray, b: np.ndarray) -> bool:
+    """Equal dtype, shape and bytes (NaN-safe, unlike ``np.array_equal``; works for string columns)."""
+    return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
