@@ -23,5 +23,7 @@ $SYNTH --split test --shard all/1 --seed 1 --grasps-per-object 10 --max-rounds 6
 # Train shards 0-9 of pass 1 were made at the default 800 optimisation steps; a paired sweep then showed that 400
 # steps pass 1.5x more candidates per CPU second with the same filter (dataset card, "Optimisation length"), so the
 # rest of train runs at 400. Each shard records its settings, so `c2g data verify` remakes either kind.
-$SYNTH --split train --shard all/53 --grasps-per-object 10 --max-rounds 4 --iterations 400
+# Pass 1 covers the 530 objects of the base catalog; the 130 of the train extension (dataset card, "Train
+# extension") were added after it and get their grasps from pass 2 on.
+$SYNTH --split train --shard all/53 --grasps-per-object 10 --max-rounds 4 --iterations 400 --limit-objects 530
 $SYNTH --split train --shard all/53 --seed 1 --grasps-per-object 30 --max-rounds 4 --iterations 400

@@ -18,7 +18,7 @@ import dataclasses
 import json
 import logging
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -62,6 +62,15 @@ class CatalogConfig:
     """Named pybullet objects held out for test (showcase); the rest go to train."""
     max_blob_faces: int = 3000
     """Blobs with more faces than this are skipped."""
+    train_extension: tuple[tuple[str, int], ...] = (
+        ("bowl", 10), ("cellphone", 10), ("remote", 10), ("wineglass", 10), ("flashlight", 10),
+        ("banana", 10), ("mug", 10), ("hammer", 10), ("knife", 10), ("blob", 40),
+    )  # fmt: skip
+    """Extra train objects, ``(category or "blob", count)``, drawn after the objects above from a random stream of
+    their own and appended to train, so the objects above, their order and their shards are the same with or
+    without them. The shipped extension adds objects of the categories in which the physics filter passes at least
+    9 % of the candidates (dataset card, "Per category"): the vertical-walled and spherical categories (can, jar,
+    box, fruit) pass under 3 %, so the train split needs more graspable objects to have 500 with 10 grasps."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,7 +102,8 @@ def build_catalog_entries(seed: int = 0, config: CatalogConfig = CatalogConfig()
     The split is by object: every object (a procedural (category, seed) pair, a blob or a
     named mesh) is in exactly one split. Procedural seeds are drawn without replacement per
     category, so val and test seeds never occur in train. Blobs that fail validation or
-    exceed ``config.max_blob_faces`` are replaced by the next candidate.
+    exceed ``config.max_blob_faces`` are replaced by the next candidate. The objects of
+    ``config.train_extension`` come last in train and do not change the others.
 
     Args:
         seed: Seed of the draw; the same seed and config give the same catalog.
@@ -121,30 +131,51 @@ def build_catalog_entries(seed: int = 0, config: CatalogConfig = CatalogConfig()
     for recipe, split in tqdm(planned, desc="catalog objects", leave=False):
         entries.append(_measure(recipe, split))  # procedural and named objects must be valid
 
-    blob_order = rng.permutation(_NUM_BLOBS)
-    wanted = list(zip(SPLITS, config.blobs))
-    cursor = 0
-    with tqdm(total=sum(config.blobs), desc="catalog blobs", leave=False) as bar:
-        for split, count in wanted:
-            taken = 0
-            while taken < count:
-                if cursor >= _NUM_BLOBS:
-                    raise RuntimeError("not enough valid random_urdfs blobs for the requested counts")
-                recipe = blob_recipe(int(blob_order[cursor]))
-                cursor += 1
-                try:
-                    entry = _measure(recipe, split)
-                except ObjectMeshError as err:
-                    logger.debug("skipping %s: %s", recipe.object_id, err)
-                    continue
-                if entry.num_faces > config.max_blob_faces:
-                    logger.debug("skipping %s: %d faces", recipe.object_id, entry.num_faces)
-                    continue
-                entries.append(entry)
-                taken += 1
-                bar.update()
+    blob_order = iter(rng.permutation(_NUM_BLOBS))  # the extension's blobs continue it after the base draw
+    extra_blobs = sum(count for kind, count in config.train_extension if kind == "blob")
+    with tqdm(total=sum(config.blobs) + extra_blobs, desc="catalog blobs", leave=False) as bar:
+        for split, count in zip(SPLITS, config.blobs):
+            entries += _take_blobs(blob_order, split, count, config, bar)
+        entries += _extension_procedural(seed, config, entries)
+        entries += _take_blobs(blob_order, "train", extra_blobs, config, bar)
     order = {s: i for i, s in enumerate(SPLITS)}
-    return sorted(entries, key=lambda e: order[e.split])
+    return sorted(entries, key=lambda e: order[e.split])  # stable: the extension ends the train split
+
+
+def _take_blobs(order: Iterator, split: str, count: int, config: CatalogConfig, bar: tqdm) -> list[CatalogEntry]:
+    """The next ``count`` valid blobs of the permutation ``order`` (invalid or too detailed ones are skipped)."""
+    out: list[CatalogEntry] = []
+    while len(out) < count:
+        index = next(order, None)
+        if index is None:
+            raise RuntimeError("not enough valid random_urdfs blobs for the requested counts")
+        recipe = blob_recipe(int(index))
+        try:
+            entry = _measure(recipe, split)
+        except ObjectMeshError as err:
+            logger.debug("skipping %s: %s", recipe.object_id, err)
+            continue
+        if entry.num_faces > config.max_blob_faces:
+            logger.debug("skipping %s: %d faces", recipe.object_id, entry.num_faces)
+            continue
+        out.append(entry)
+        bar.update()
+    return out
+
+
+def _extension_procedural(seed: int, config: CatalogConfig, base: Sequence[CatalogEntry]) -> list[CatalogEntry]:
+    """The procedural objects of ``config.train_extension``: fresh seeds per category, none used by ``base``."""
+    rng = np.random.default_rng([seed, 1])  # a stream of its own: the base draw does not depend on the extension
+    used = {(e.recipe.category, e.recipe.seed) for e in base if e.recipe.source == "procedural"}
+    out: list[CatalogEntry] = []
+    for category, count in config.train_extension:
+        if category == "blob":
+            continue
+        if category not in PROCEDURAL_CATEGORIES:
+            raise KeyError(f"train_extension: unknown category {category!r} (procedural categories or 'blob')")
+        fresh = [int(s) for s in rng.permutation(_SEED_RANGE) if (category, int(s)) not in used][:count]
+        out += [_measure(procedural_recipe(category, s), "train") for s in fresh]
+    return out
 
 
 def build_catalog(seed: int = 0, config: CatalogConfig = CatalogConfig()) -> dict[str, list[ObjectRecipe]]:

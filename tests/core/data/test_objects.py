@@ -122,11 +122,13 @@ def test_recipe_is_frozen_and_hashable() -> None:
 def _check_split(catalog: dict[str, list[ObjectRecipe]], config: CatalogConfig) -> None:
     ids = [r.object_id for s in SPLITS for r in catalog[s]]
     assert len(ids) == len(set(ids)), "an object is in two splits"
+    extra = dict(config.train_extension)
     for split, n_proc, n_blob in zip(SPLITS, config.procedural_per_category, config.blobs):
         recipes = catalog[split]
         for category in PROCEDURAL_CATEGORIES:
-            assert sum(r.category == category and r.source == "procedural" for r in recipes) == n_proc
-        assert sum(r.category == "blob" for r in recipes) == n_blob
+            want = n_proc + (extra.get(category, 0) if split == "train" else 0)
+            assert sum(r.category == category and r.source == "procedural" for r in recipes) == want
+        assert sum(r.category == "blob" for r in recipes) == n_blob + (extra.get("blob", 0) if split == "train" else 0)
     train_seeds = {(r.category, r.seed) for r in catalog["train"] if r.source == "procedural"}
     for split in ("val", "test"):
         assert not train_seeds & {(r.category, r.seed) for r in catalog[split] if r.source == "procedural"}
@@ -134,8 +136,24 @@ def _check_split(catalog: dict[str, list[ObjectRecipe]], config: CatalogConfig) 
     assert test_named == set(config.test_named)
 
 
+def test_catalog_extension_appends_to_train_only() -> None:
+    base_cfg = CatalogConfig(procedural_per_category=(1, 1, 1), blobs=(2, 1, 1), train_extension=())
+    ext_cfg = dataclasses.replace(base_cfg, train_extension=(("mug", 2), ("blob", 2)))
+    base, ext = group_by_split(build_catalog_entries(1, base_cfg)), group_by_split(build_catalog_entries(1, ext_cfg))
+    _check_split(ext, ext_cfg)
+    assert ext["val"] == base["val"] and ext["test"] == base["test"]
+    n = len(base["train"])
+    assert ext["train"][:n] == base["train"], "the extension changed or reordered the base objects"
+    added = ext["train"][n:]
+    assert [r.category for r in added] == ["mug", "mug", "blob", "blob"]
+    assert {r.seed for r in added if r.category == "mug"}.isdisjoint(
+        {r.seed for s in SPLITS for r in base[s] if r.category == "mug"})  # fmt: skip
+    with pytest.raises(KeyError, match="teapot"):
+        build_catalog_entries(1, dataclasses.replace(base_cfg, train_extension=(("teapot", 1),)))
+
+
 def test_small_catalog_split_and_round_trip(tmp_path: Path) -> None:
-    config = CatalogConfig(procedural_per_category=(2, 1, 1), blobs=(3, 1, 1))
+    config = CatalogConfig(procedural_per_category=(2, 1, 1), blobs=(3, 1, 1), train_extension=(("knife", 1),))
     entries = build_catalog_entries(seed=3, config=config)
     catalog = group_by_split(entries)
     _check_split(catalog, config)
@@ -152,7 +170,7 @@ def test_shipped_catalog() -> None:
     config = CatalogConfig()
     catalog = read_catalog(DEFAULT_CATALOG_PATH)
     _check_split(catalog, config)
-    assert len(catalog["train"]) >= 520
+    assert len(catalog["train"]) >= 650
     assert 25 <= len(catalog["val"]) <= 35
     assert 35 <= len(catalog["test"]) <= 45
     header = json.loads(DEFAULT_CATALOG_PATH.read_text())
