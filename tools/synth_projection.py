@@ -22,18 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
-from c2g_core.data.catalog import DEFAULT_CATALOG_PATH, read_catalog
+from c2g_core.data.catalog import DEFAULT_CATALOG_PATH, object_kind, read_catalog
 from c2g_core.data.grasp_store import list_shards, parse_shard_name, read_meta, read_npz
 
 BASE_OBJECTS = 530
 """Pass 1 covers the first 530 train objects (the base catalog; the extension starts at pass 2)."""
 HANDS_PER_ROUND = 32
-
-
-def _category(recipe) -> str:
-    if recipe.source == "procedural":
-        return recipe.category
-    return "blob" if "random_urdfs" in (recipe.path or "") else f"pb_{recipe.category}"
 
 
 def main() -> None:
@@ -65,12 +59,12 @@ def main() -> None:
     cat_pass: Counter[str] = Counter()
     cat_cands: Counter[str] = Counter()
     for oid, n in cands.items():
-        cat_pass[_category(recipes[oid])] += passed[oid]
-        cat_cands[_category(recipes[oid])] += n
+        cat_pass[object_kind(recipes[oid])] += passed[oid]
+        cat_cands[object_kind(recipes[oid])] += n
     train = catalog["train"]
     rate = np.array([
         passed[r.object_id] / cands[r.object_id] if cands[r.object_id]
-        else cat_pass[_category(r)] / max(cat_cands[_category(r)], 1)
+        else cat_pass[object_kind(r)] / max(cat_cands[object_kind(r)], 1)
         for r in train
     ])  # fmt: skip
     rng = np.random.default_rng(0)
@@ -89,7 +83,7 @@ def main() -> None:
     short = Counter()
     for k, r in enumerate(train):
         if np.mean(totals[:, k] >= 10) < 0.5:
-            short[_category(r)] += 1
+            short[object_kind(r)] += 1
     pct = lambda a: [int(np.percentile(a, 5)), int(np.percentile(a, 95))]  # noqa: E731
     out = {
         "train_objects": len(train), "grasps_now": int(sum(kept.values())),

@@ -16,15 +16,9 @@ import json
 from collections import Counter, defaultdict
 from pathlib import Path
 
-from c2g_core.data.catalog import DEFAULT_CATALOG_PATH, read_catalog
+from c2g_core.data.catalog import DEFAULT_CATALOG_PATH, object_kind, read_catalog
 from c2g_core.data.grasp_filter import REJECT_REASONS
 from c2g_core.data.grasp_store import list_shards, read_meta, read_npz
-
-
-def _category(recipe) -> str:
-    if recipe.source == "procedural":
-        return recipe.category
-    return "blob" if "random_urdfs" in (recipe.path or "") else f"pb_{recipe.category}"
 
 
 def main() -> None:
@@ -41,7 +35,7 @@ def main() -> None:
     for split in args.splits:
         for path in list_shards(args.root, split):
             for st in read_meta(read_npz(path))["stats"]:
-                cat = _category(recipes[st["object_id"]])
+                cat = object_kind(recipes[st["object_id"]])
                 reasons[cat].update(st["reasons"])
                 candidates[cat] += st["candidates"]
                 objects[cat].add(st["object_id"])

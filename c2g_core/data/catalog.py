@@ -178,6 +178,14 @@ def _extension_procedural(seed: int, config: CatalogConfig, base: Sequence[Catal
     return out
 
 
+def object_kind(recipe: ObjectRecipe) -> str:
+    """The kind of an object as the dataset card's tables name it: its procedural category, ``blob`` for a
+    random_urdfs blob, or ``pb_<name>`` for a named pybullet mesh."""
+    if recipe.source == "procedural":
+        return recipe.category
+    return "blob" if "random_urdfs" in (recipe.path or "") else f"pb_{recipe.category}"
+
+
 def build_catalog(seed: int = 0, config: CatalogConfig = CatalogConfig()) -> dict[str, list[ObjectRecipe]]:
     """Return the catalog recipes per split (see ``build_catalog_entries``)."""
     return group_by_split(build_catalog_entries(seed, config))

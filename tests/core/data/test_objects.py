@@ -22,7 +22,14 @@ from c2g_core.data import (
     procedural_recipe,
     read_catalog,
 )
-from c2g_core.data.catalog import DEFAULT_CATALOG_PATH, SPLITS, group_by_split, read_catalog_entries, write_entries
+from c2g_core.data.catalog import (
+    DEFAULT_CATALOG_PATH,
+    SPLITS,
+    group_by_split,
+    object_kind,
+    read_catalog_entries,
+    write_entries,
+)
 
 SEEDS = (0, 1, 7, 123, 99_999)
 
@@ -184,3 +191,9 @@ def test_shipped_catalog() -> None:
         np.testing.assert_allclose(mesh.extents, entry.extents, atol=2e-6)
         np.testing.assert_allclose(mesh.volume, entry.volume, rtol=1e-5, atol=1e-9)
         assert len(mesh.faces) == entry.num_faces
+
+
+def test_object_kind_names_the_yield_table_rows() -> None:
+    assert object_kind(procedural_recipe("can", 3)) == "can"
+    assert object_kind(blob_recipe(42)) == "blob"
+    assert object_kind(named_recipe("duck")) == "pb_duck"
