@@ -39,11 +39,11 @@ from c2g_core.data.objects import make_object_mesh
 from c2g_core.data.synth import (
     CloseConfig,
     OptimConfig,
-    _part_min_sdf,
     close_fingers,
     hand_context,
     object_sdf,
     optimise_hands,
+    touching_parts,
 )
 from c2g_core.data.synth_run import object_seed
 from c2g_core.geometry.rotations import axis_angle_to_matrix, matrix_to_axis_angle
@@ -59,7 +59,7 @@ FILTER = FilterConfig(axis_test=False)
 def _filter(ev, ctx, hand, mesh, x, contacts, template, cfg: FilterConfig = FILTER):
     with torch.no_grad():
         _, _, _, vsdf, verts = ev(x, contacts, template, grad=False)
-    touching = _part_min_sdf(vsdf, ctx.part_masks) < CloseConfig().touch_dist
+    touching = touching_parts(vsdf, ctx, CloseConfig().touch_dist)
     palm = palm_normals(x[:, 3:6], ctx.palmar)
     return filter_grasps(mesh, hand, verts.numpy(), touching.numpy(), palm, cfg)
 

@@ -8,9 +8,11 @@ passes so far); an object without a measurement takes its category's rate over e
 run over an object draws Binomial(32, p) passes per round of 32 hands until it has ``cap`` or has run its rounds, and
 keeps min(cap, passes). The passes are those of the production script: pass 1 (seed 0, cap 10, 4 rounds) over the
 530 base objects, pass 2 (seed 1; ``--pass2-cap``, ``--pass2-rounds``) over all train objects. The hours are the
-rounds to run times ``--round-seconds``, the wall time of one round with 2 workers on the 2 cores (train shards 30–38
-of pass 1: 230 rounds in 45 min). Monte Carlo over ``--draws`` seeded draws; figures are the mean and the 5th–95th
-percentiles.
+rounds to run times ``--round-seconds``, the wall time of one round with 2 workers on the 2 cores. From the run log's
+shard timestamps and the rounds the shards record (candidates / 32), a round took 11.4 s over train shards 31–51 of
+pass 1 (545 rounds in 104 min, with other jobs on the cores at times) and 10.0 s over the first four shards of pass 2
+(176 rounds in 29 min); the default, 11.7 s, is at the slow end. Monte Carlo over ``--draws`` seeded draws; figures
+are the mean and the 5th–95th percentiles.
 """
 
 from __future__ import annotations

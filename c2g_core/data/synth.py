@@ -320,6 +320,11 @@ def _part_min_sdf(vsdf: Tensor, masks: Tensor) -> Tensor:
     return torch.stack([torch.where(m, vsdf, big).min(dim=1).values for m in masks], dim=1)
 
 
+def touching_parts(vsdf: Tensor, ctx: HandContext, touch_dist: float) -> Tensor:
+    """(B, 6) bool: which parts (palm, thumb, index, middle, ring, pinky) have a vertex within ``touch_dist``."""
+    return _part_min_sdf(vsdf, ctx.part_masks) < touch_dist
+
+
 def close_fingers(ev: _Evaluator, x: Tensor, cfg: CloseConfig) -> Tensor:
     """Bend each finger until it touches the surface, revert penetration, squeeze by at most ``cfg.squeeze``."""
     masks = ev.ctx.part_masks[list(FINGER_PARTS)]  # (5, V)
@@ -401,7 +406,7 @@ def synthesize_batch(
     with torch.no_grad():
         x = close_fingers(ev, x, close_cfg)
     energy, terms, _, vsdf, verts = ev(x, contacts, template, grad=False)
-    touching = _part_min_sdf(vsdf, ctx.part_masks) < close_cfg.touch_dist
+    touching = touching_parts(vsdf, ctx, close_cfg.touch_dist)
     side_touch = (torch.where(ctx.index_side[None], vsdf, torch.full_like(vsdf, 1e3)).min(dim=1).values
                   < close_cfg.touch_dist)  # fmt: skip
     orient, pose, transl = ev.pose(x)
