@@ -117,8 +117,17 @@ def test_refinement_then_iteration_changes_the_hand(viewer) -> None:
         pass
     last = np.array(session.nodes.refined_hand.vertices)
     assert session.nodes.refined_hand.visible
-    set_number(page, session.panel.gui_iteration, 0)
-    wait_for(lambda: session.iteration == 0, what="the iteration slider")
+    # The slider's new range reaches the page a moment after the result; an entry typed before that is dropped, so
+    # type again until the session has it.
+    end = time.monotonic() + 60.0
+    while session.iteration != 0:
+        if time.monotonic() > end:
+            raise TimeoutError("timed out waiting for the iteration slider")
+        set_number(page, session.panel.gui_iteration, 0)
+        try:
+            wait_for(lambda: session.iteration == 0, timeout=3.0, what="the iteration slider")
+        except TimeoutError:
+            continue
     first = np.array(session.nodes.refined_hand.vertices)
     assert np.abs(first - last).max() > 1e-5
     np.testing.assert_allclose(first, session.refinement.vertices[0], atol=1e-6)
