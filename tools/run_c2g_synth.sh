@@ -27,4 +27,8 @@ $SYNTH --split test --shard all/1 --seed 1 --grasps-per-object 10 --max-rounds 6
 # Pass 1 covers the 530 objects of the base catalog; the 130 of the train extension (dataset card, "Train
 # extension") were added after it and get their grasps from pass 2 on.
 $SYNTH --split train --shard all/53 --grasps-per-object 10 --max-rounds 4 --iterations 400 --limit-objects 530
-$SYNTH --split train --shard all/53 --seed 1 --grasps-per-object 20 --max-rounds 4 --iterations 400
+# From shard 4 of pass 2 on, the 99 base objects that pass 1 kept fewer than 3 grasps of (cans, jars, boxes, fruit:
+# a pass rate under 2 %) are left out of pass 2: their 4 rounds each would add ~1 grasp apiece and none would reach
+# 10, at 1.2 h of the 2 cores (tools/synth_projection.py --pass2-skip-below 3; the list is frozen in the file).
+$SYNTH --split train --shard all/53 --seed 1 --grasps-per-object 20 --max-rounds 4 --iterations 400 \
+  --skip-object-ids $(grep -v '^#' tools/synth_pass2_skip.txt)

@@ -67,6 +67,8 @@ class SynthConfig:
     """Use only the first N objects of the split (before sharding); None for all."""
     object_ids: tuple[str, ...] = ()
     """Use only these object ids of the split (before sharding); empty for all."""
+    skip_object_ids: tuple[str, ...] = ()
+    """Leave these object ids out of their shards (after sharding, so every other object keeps its shard)."""
     out: Path = Path("assets/data/grasps")
     """Output root; shards go to ``<out>/<split>/shard_<i>_of_<n>.npz``."""
     work_dir: Path | None = None
@@ -111,7 +113,8 @@ def object_seed(seed: int, object_id: str, round_index: int) -> int:
 def content_config(cfg: SynthConfig) -> dict:
     """The part of the config that decides shard content (paths and speed settings left out)."""
     d = dataclasses.asdict(cfg)
-    for k in ("shard", "out", "work_dir", "workers", "progress", "catalog", "limit_objects", "object_ids"):
+    for k in ("shard", "out", "work_dir", "workers", "progress", "catalog", "limit_objects", "object_ids",
+              "skip_object_ids"):
         d.pop(k)
     return json.loads(json.dumps(d, default=str))
 
@@ -236,13 +239,18 @@ def run_synth(cfg: SynthConfig) -> list[Path]:
     """Make (or finish) the configured shards; returns the shard paths that exist afterwards."""
     indices, count = parse_shard(cfg.shard)
     recipes = split_objects(cfg)
+    skip = set(cfg.skip_object_ids)
+    unknown = sorted(skip - {r.object_id for r in recipes})
+    if unknown:
+        raise ValueError(f"--skip-object-ids names objects that are not among the {cfg.split} objects: {unknown[:5]}")
     done: list[Path] = []
     for i in indices:
         final = gs.shard_path(cfg.out, cfg.split, i, count, cfg.seed)
         if final.is_file():
             logger.info("shard %s exists, skipped", final)
         else:
-            _make_shard(cfg, i, count, [r for k, r in enumerate(recipes) if k % count == i])
+            members = [r for k, r in enumerate(recipes) if k % count == i and r.object_id not in skip]
+            _make_shard(cfg, i, count, members)
         done.append(final)
     return done
 

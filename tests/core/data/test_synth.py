@@ -186,6 +186,24 @@ def test_parse_shard() -> None:
         synth_run.parse_shard("5/5")
 
 
+def test_skipped_objects_leave_the_other_objects_in_their_shards(tmp_path: Path, monkeypatch) -> None:
+    made: dict[int, list[str]] = {}
+    monkeypatch.setattr(synth_run, "_make_shard",
+                        lambda cfg, i, n, members: made.setdefault(i, [r.object_id for r in members]))  # fmt: skip
+    ids = [r.object_id for r in read_catalog(synth_run.DEFAULT_CATALOG_PATH)["val"]]
+    cfg = synth_run.SynthConfig(split="val", shard="all/3", out=tmp_path, progress=False)
+    synth_run.run_synth(cfg)
+    full = dict(made)
+    assert sorted(sum(full.values(), [])) == sorted(ids)
+    made.clear()
+    skip = (ids[0], ids[4], ids[5])
+    synth_run.run_synth(dataclasses.replace(cfg, skip_object_ids=skip))
+    assert made == {i: [o for o in full[i] if o not in skip] for i in full}
+    assert synth_run.content_config(dataclasses.replace(cfg, skip_object_ids=skip)) == synth_run.content_config(cfg)
+    with pytest.raises(ValueError, match="not among the val objects"):
+        synth_run.run_synth(dataclasses.replace(cfg, skip_object_ids=("no_such_object",)))
+
+
 # ----------------------------------------------------------------------------- end to end (smoke preset)
 def _small_test_objects(n: int) -> tuple[str, ...]:
     entries = [e for e in read_catalog_entries(synth_run.DEFAULT_CATALOG_PATH) if e.split == "test"]
@@ -329,7 +347,7 @@ def test_synth_help_runs() -> None:
                          capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
     assert res.returncode == 0
     for opt in ("--split", "--shard", "--seed", "--grasps-per-object", "--hands-per-object", "--iterations",
-                "--limit-objects", "--out", "--workers", "--filter.max-vol-cm3"):
+                "--limit-objects", "--skip-object-ids", "--out", "--workers", "--filter.max-vol-cm3"):
         assert opt in res.stdout, opt
 
 
