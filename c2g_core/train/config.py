@@ -28,6 +28,14 @@ class TrainerConfig:
     """Linear warm-up steps of the cosine schedule."""
     min_lr_ratio: float = 0.05
     """Final learning rate of the cosine schedule, as a fraction of ``lr``."""
+    kl_factor_start: float = 1.0
+    """Factor on the model's KL weight at the start of the ``kl_ramp`` (1 with ``kl_factor_end`` 1: the paper)."""
+    kl_factor_end: float = 1.0
+    """Factor on the model's KL weight from the end of the ``kl_ramp`` on; e.g. start 0, end 1 is a KL warm-up,
+    start 1, end 10 pulls the posterior back to the prior late in training."""
+    kl_ramp: tuple[float, float] = (0.0, 1.0)
+    """Fractions of the run (of ``max_steps``, or of ``epochs``) over which the KL factor goes linearly from
+    ``kl_factor_start`` to ``kl_factor_end``."""
     weight_decay: float = 0.0
     """Adam weight decay (the paper: none; the official code: 5e-4)."""
     epochs: int = 130
@@ -62,6 +70,13 @@ class TrainerConfig:
     """Clip the global gradient norm to this value (None: no clipping)."""
     progress: bool = True
     """Show a tqdm progress bar (rank 0 only)."""
+
+    def __post_init__(self) -> None:
+        a, b = self.kl_ramp
+        if not 0.0 <= a <= b <= 1.0:
+            raise ValueError(f"--trainer.kl-ramp must be two fractions 0 <= from <= to <= 1, got {self.kl_ramp}")
+        if self.kl_factor_start < 0 or self.kl_factor_end < 0:
+            raise ValueError("--trainer.kl-factor-start and --trainer.kl-factor-end must be >= 0")
 
 
 @dataclasses.dataclass(frozen=True)

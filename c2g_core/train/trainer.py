@@ -86,6 +86,20 @@ def learning_rate(step: int, total: int, cfg: TrainerConfig) -> float:
     return cfg.lr * (cfg.min_lr_ratio + (1.0 - cfg.min_lr_ratio) * 0.5 * (1.0 + math.cos(math.pi * t)))
 
 
+def kl_factor(step: int, total: int, cfg: TrainerConfig) -> float:
+    """Factor on the KL weight at optimiser step ``step`` (0-based) of ``total``: ``kl_factor_start`` until the
+    ``kl_ramp`` begins, linear to ``kl_factor_end`` over it, then constant. A pure function, like the learning rate."""
+    a, b = cfg.kl_ramp
+    t = step / max(1, total - 1)
+    u = (1.0 if t >= a else 0.0) if b <= a else min(1.0, max(0.0, (t - a) / (b - a)))
+    return cfg.kl_factor_start + (cfg.kl_factor_end - cfg.kl_factor_start) * u
+
+
+def scaled_weights(weights: dict[str, float], factor: float) -> dict[str, float]:
+    """``weights`` with the ``kl`` entry (when there is one) multiplied by ``factor``."""
+    return {k: w * factor if k == "kl" else w for k, w in weights.items()}
+
+
 def subsample_points(batch: GraspSample, num_points: int | None, generator: torch.Generator) -> GraspSample:
     """Pick ``num_points`` random points per cloud (points, normals and contact together)."""
     b, n = batch.contact.shape
@@ -195,9 +209,11 @@ class Trainer:
                 _truncate_csv(self.out / name, self.step)
 
     # ------------------------------------------------------------------ one step
-    def train_step(self, batch: GraspSample, lr: float | None = None) -> tuple[dict[str, float], str | None]:
-        """One seeded optimiser step on a collated batch at learning rate ``lr`` (None: the configured one);
-        returns the logged terms and a skip reason (or None)."""
+    def train_step(
+        self, batch: GraspSample, lr: float | None = None, kl_scale: float = 1.0
+    ) -> tuple[dict[str, float], str | None]:
+        """One seeded optimiser step on a collated batch at learning rate ``lr`` (None: the configured one), with
+        the model's KL weight times ``kl_scale``; returns the logged terms and a skip reason (or None)."""
         tc = self.tcfg
         for group in self.optimizer.param_groups:
             group["lr"] = tc.lr if lr is None else lr
@@ -211,7 +227,7 @@ class Trainer:
         saved = [b.detach().clone() for b in self.model.buffers()]  # BN statistics, restored if the step is skipped
         with self._autocast():
             terms = self.wrapped(batch)
-        loss, logs = total_loss(terms, self.model.loss_weights())
+        loss, logs = total_loss(terms, scaled_weights(self.model.loss_weights(), kl_scale))
         reason = None
         bad_terms = [k for k, v in logs.items() if not bool(torch.isfinite(v))]
         self.optimizer.zero_grad(set_to_none=True)
@@ -295,8 +311,8 @@ class Trainer:
                     if self.step >= total:
                         break
                     t0 = time.perf_counter()
-                    lr = learning_rate(self.step, total, tc)
-                    logs, reason = self.train_step(raw, lr)
+                    lr, klf = learning_rate(self.step, total, tc), kl_factor(self.step, total, tc)
+                    logs, reason = self.train_step(raw, lr, klf)
                     dt = time.perf_counter() - t0
                     if reason is not None:
                         self.skipped += 1
@@ -304,7 +320,7 @@ class Trainer:
                     self.step += 1
                     sps = tc.batch_size / max(dt, 1e-9)
                     if train_log is not None:
-                        train_log.write({"step": self.step, "epoch": epoch, **logs, "lr": lr,
+                        train_log.write({"step": self.step, "epoch": epoch, **logs, "lr": lr, "kl_factor": klf,
                                          "samples_per_s": round(sps, 2), "step_s": round(dt, 4),
                                          "skipped": reason or ""})  # fmt: skip
                     bar.update(1)
@@ -396,7 +412,7 @@ def plot_curves(out: Path) -> Path | None:
     import matplotlib.pyplot as plt
 
     train, val = _read_csv(out / "train_log.csv"), _read_csv(out / "val_log.csv")
-    skip = {"step", "epoch", "lr", "skipped", "step_s", "samples_per_s"}
+    skip = {"step", "epoch", "lr", "kl_factor", "skipped", "step_s", "samples_per_s"}
     panels = [(title, rows, [k for k in (rows[0] if rows else {}) if k not in skip])
               for title, rows in (("train", train), ("validation", val))]  # fmt: skip
     panels = [p for p in panels if p[2]]

@@ -11,7 +11,7 @@ from c2g_core.train.config import TrainerConfig
 from c2g_core.train.presets import CONTACT_PRESETS, GRASP_PRESETS, PARAM2MESH_PRESETS
 from c2g_core.train.run import train
 from c2g_core.train.synthetic import SyntheticGraspDataset
-from c2g_core.train.trainer import Trainer, learning_rate
+from c2g_core.train.trainer import Trainer, kl_factor, learning_rate, scaled_weights
 from tests.core.shared_hand import cached_default_hand
 
 
@@ -143,3 +143,34 @@ def test_logged_lr_follows_the_schedule(tmp_path, data):
     logged = [float(r.split(",")[col]) for r in rows[1:]]
     assert logged == pytest.approx([learning_rate(s, 4, cfg.trainer) for s in range(4)])
     assert logged[0] == pytest.approx(1e-3) and logged[-1] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_kl_factor_schedule():
+    assert kl_factor(0, 100, TrainerConfig()) == kl_factor(99, 100, TrainerConfig()) == 1.0
+    warm = TrainerConfig(kl_factor_start=0.0, kl_factor_end=1.0, kl_ramp=(0.0, 0.5))
+    f = [kl_factor(s, 101, warm) for s in range(101)]
+    assert f[0] == 0.0 and f[25] == pytest.approx(0.5) and f[50:] == [1.0] * 51
+    late = TrainerConfig(kl_factor_start=1.0, kl_factor_end=10.0, kl_ramp=(0.5, 0.5))  # a step at half way
+    assert [kl_factor(s, 101, late) for s in (0, 49, 50, 100)] == [1.0, 1.0, 10.0, 10.0]
+    with pytest.raises(ValueError, match="kl-ramp"):
+        TrainerConfig(kl_ramp=(0.8, 0.2))
+    assert scaled_weights({"bce": 0.5, "kl": 1e-3}, 4.0) == {"bce": 0.5, "kl": 4e-3}
+
+
+def test_kl_factor_is_logged_and_trains_on_the_scaled_weight(tmp_path, data):
+    base = _cfg(CONTACT_PRESETS, tmp_path / "k0", max_steps=3, batch_size=2, val_every=100)
+    zero = _cfg(CONTACT_PRESETS, tmp_path / "k1", max_steps=3, batch_size=2, val_every=100, kl_factor_start=0.0,
+                kl_factor_end=2.0)  # fmt: skip
+    rows = {}
+    for cfg in (base, zero):
+        train(cfg, *data)
+        lines = (cfg.out / "train_log.csv").read_text().splitlines()
+        head = lines[0].split(",")
+        rows[cfg.out.name] = [dict(zip(head, r.split(","))) for r in lines[1:]]
+    assert [float(r["kl_factor"]) for r in rows["k1"]] == [0.0, 1.0, 2.0]
+    assert [float(r["kl_factor"]) for r in rows["k0"]] == [1.0, 1.0, 1.0]
+    # Step 0 sees the same batch and parameters in both runs; its total differs by exactly the KL part.
+    r0, r1 = rows["k0"][0], rows["k1"][0]
+    w = CONTACT_PRESETS["smoke"][1].model.weights
+    assert float(r0["kl"]) == pytest.approx(float(r1["kl"]))
+    assert float(r0["total"]) - float(r1["total"]) == pytest.approx(w.kl * float(r0["kl"]), rel=1e-4)
