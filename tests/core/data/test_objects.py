@@ -172,8 +172,7 @@ def test_small_catalog_split_and_round_trip(tmp_path: Path) -> None:
 
 
 def test_shipped_catalog() -> None:
-    if not DEFAULT_CATALOG_PATH.exists():
-        pytest.skip("assets/data/objects.json not built")
+    assert DEFAULT_CATALOG_PATH.is_file(), "assets/data/objects.json is missing: rebuild it (dataset card)"
     config = CatalogConfig()
     catalog = read_catalog(DEFAULT_CATALOG_PATH)
     _check_split(catalog, config)
