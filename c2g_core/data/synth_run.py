@@ -17,6 +17,7 @@ import hashlib
 import json
 import logging
 import multiprocessing
+import queue
 import shutil
 import tempfile
 import time
@@ -208,15 +209,38 @@ def _run_one(args: tuple[ObjectRecipe, SynthConfig, str]) -> dict:
     return {**stats, "seconds": time.time() - t0}
 
 
-def _iter_results(jobs: list, cfg: SynthConfig) -> Iterator[dict]:
-    if cfg.workers <= 0 or len(jobs) <= 1:
+def _results(tasks: Iterator[tuple[int, tuple]], cfg: SynthConfig, workers: int) -> Iterator[tuple[int, dict]]:
+    """Run ``(shard, job)`` tasks on ``workers`` processes (0: in this one) and yield ``(shard, stats)`` as they
+    finish.
+
+    With a pool, at most one task per worker is in flight and the next is drawn from ``tasks`` only when a worker
+    is free, so a shard is opened (its partial folder made) only once its first object can start.
+    """
+    if workers <= 0:
         _worker_init(cfg.torch_threads)
-        for job in jobs:
-            yield _run_one(job)
+        for i, job in tasks:
+            yield i, _run_one(job)
         return
+    done: queue.Queue = queue.Queue()
     ctx = multiprocessing.get_context("spawn")
-    with ctx.Pool(min(cfg.workers, len(jobs)), initializer=_worker_init, initargs=(cfg.torch_threads,)) as pool:
-        yield from pool.imap_unordered(_run_one, jobs)
+    with ctx.Pool(workers, initializer=_worker_init, initargs=(cfg.torch_threads,)) as pool:
+
+        def submit() -> bool:
+            task = next(tasks, None)
+            if task is None:
+                return False
+            i, job = task
+            pool.apply_async(_run_one, (job,), callback=lambda st: done.put((i, st, None)),
+                             error_callback=lambda err: done.put((i, None, err)))  # fmt: skip
+            return True
+
+        running = sum(submit() for _ in range(workers))
+        while running:
+            i, st, err = done.get()
+            if err is not None:
+                raise err
+            running += submit() - 1  # keep the freed worker busy while the result is handled
+            yield i, st
 
 
 def _check_partial_config(pdir: Path, cfg: SynthConfig) -> None:
@@ -243,38 +267,70 @@ def run_synth(cfg: SynthConfig) -> list[Path]:
     unknown = sorted(skip - {r.object_id for r in recipes})
     if unknown:
         raise ValueError(f"--skip-object-ids names objects that are not among the {cfg.split} objects: {unknown[:5]}")
-    done: list[Path] = []
+    missing = []
     for i in indices:
-        final = gs.shard_path(cfg.out, cfg.split, i, count, cfg.seed)
-        if final.is_file():
-            logger.info("shard %s exists, skipped", final)
+        if gs.shard_path(cfg.out, cfg.split, i, count, cfg.seed).is_file():
+            logger.info("shard %s exists, skipped", gs.shard_path(cfg.out, cfg.split, i, count, cfg.seed))
         else:
-            members = [r for k, r in enumerate(recipes) if k % count == i and r.object_id not in skip]
-            _make_shard(cfg, i, count, members)
-        done.append(final)
-    return done
+            missing.append((i, [r for k, r in enumerate(recipes) if k % count == i and r.object_id not in skip]))
+    if missing:
+        _make_shards(cfg, count, missing)
+    return [gs.shard_path(cfg.out, cfg.split, i, count, cfg.seed) for i in indices]
 
 
-def _make_shard(cfg: SynthConfig, i: int, count: int, members: list[ObjectRecipe]) -> Path:
-    """Synthesise the missing objects of shard ``i`` of ``count`` (checkpointing each), then write the shard."""
-    final = gs.shard_path(cfg.out, cfg.split, i, count, cfg.seed)
-    pdir = gs.partial_dir(cfg.out, cfg.split, i, count, cfg.work_dir, seed=cfg.seed)
-    pdir.mkdir(parents=True, exist_ok=True)
-    _check_partial_config(pdir, cfg)
-    jobs = [(r, cfg, str(pdir / f"{r.object_id}.npz")) for r in members
-            if not (pdir / f"{r.object_id}.npz").is_file()]  # fmt: skip
-    bar = tqdm(total=len(members), initial=len(members) - len(jobs), desc=f"{cfg.split} {i}/{count}",
-               disable=not cfg.progress, dynamic_ncols=True)  # fmt: skip
+def _make_shards(cfg: SynthConfig, count: int, shards: list[tuple[int, list[ObjectRecipe]]]) -> list[Path]:
+    """Synthesise the missing objects of the given shards of ``count`` (checkpointing each), writing each shard
+    once its objects are all done; returns the shard paths in the given order.
+
+    One worker pool serves all the shards, and a shard's first objects start while the last ones of the shard
+    before it still run, so no worker idles at a shard boundary. Results do not depend on this schedule.
+    """
+    names = [f"{i}/{count}" for i, _ in shards]
+    todo = sum(1 for i, members in shards for r in members
+               if not (gs.partial_dir(cfg.out, cfg.split, i, count, cfg.work_dir, seed=cfg.seed)
+                       / f"{r.object_id}.npz").is_file())  # fmt: skip
+    desc = f"{cfg.split} {names[0]}" if len(names) == 1 else f"{cfg.split} shards {names[0]}…{names[-1]}"
+    bar = tqdm(total=sum(len(m) for _, m in shards), desc=desc, disable=not cfg.progress, dynamic_ncols=True)
+    members_of = dict(shards)
+    pdirs: dict[int, Path] = {}
+    pending: dict[int, int] = {}
+    paths: dict[int, Path] = {}
+
+    def tasks() -> Iterator[tuple[int, tuple]]:
+        for i, members in shards:
+            pdir = pdirs[i] = gs.partial_dir(cfg.out, cfg.split, i, count, cfg.work_dir, seed=cfg.seed)
+            pdir.mkdir(parents=True, exist_ok=True)
+            _check_partial_config(pdir, cfg)
+            jobs = [(r, cfg, str(pdir / f"{r.object_id}.npz")) for r in members
+                    if not (pdir / f"{r.object_id}.npz").is_file()]  # fmt: skip
+            bar.update(len(members) - len(jobs))
+            pending[i] = len(jobs)
+            if not jobs:
+                paths[i] = _write_shard(cfg, i, count, members, pdir)
+            for job in jobs:
+                yield i, job
+
     t0, kept, cand, accs = time.time(), 0, 0, []
-    for st in _iter_results(jobs, cfg):
-        kept, cand = kept + st["kept"], cand + st["candidates"]
-        accs.append(st["acceptance"])
-        bar.update(1)
-        bar.set_postfix(grasps_s=f"{kept / max(time.time() - t0, 1e-9):.3f}", kept=kept,
-                        pass_rate=f"{kept / max(cand, 1):.2f}", accept=f"{np.mean(accs):.2f}")  # fmt: skip
-        logger.info("object %s: kept %d of %d candidates in %.0f s (reasons %s)", st["object_id"], st["kept"],
-                    st["candidates"], st["seconds"], st["reasons"])  # fmt: skip
-    bar.close()
+    try:
+        for i, st in _results(tasks(), cfg, workers=min(cfg.workers, todo) if todo > 1 else 0):
+            kept, cand = kept + st["kept"], cand + st["candidates"]
+            accs.append(st["acceptance"])
+            bar.update(1)
+            bar.set_postfix(grasps_s=f"{kept / max(time.time() - t0, 1e-9):.3f}", kept=kept,
+                            pass_rate=f"{kept / max(cand, 1):.2f}", accept=f"{np.mean(accs):.2f}")  # fmt: skip
+            logger.info("object %s: kept %d of %d candidates in %.0f s (reasons %s)", st["object_id"], st["kept"],
+                        st["candidates"], st["seconds"], st["reasons"])  # fmt: skip
+            pending[i] -= 1
+            if pending[i] == 0:
+                paths[i] = _write_shard(cfg, i, count, members_of[i], pdirs[i])
+    finally:
+        bar.close()
+    return [paths[i] for i, _ in shards]
+
+
+def _write_shard(cfg: SynthConfig, i: int, count: int, members: list[ObjectRecipe], pdir: Path) -> Path:
+    """Gather a finished shard's per-object checkpoints into its shard file, then remove them."""
+    final = gs.shard_path(cfg.out, cfg.split, i, count, cfg.seed)
     parts, stats = [], []
     for r in members:
         arr = gs.read_npz(pdir / f"{r.object_id}.npz")
@@ -342,7 +398,7 @@ def verify_shard(path: Path, workers: int = 2, catalog: Path = DEFAULT_CATALOG_P
     with tempfile.TemporaryDirectory(prefix="c2g-verify-", dir=work_dir) as tmp:
         cfg = config_from_meta(meta, out=Path(tmp), work_dir=None, workers=workers, progress=progress,
                                catalog=Path(catalog))  # fmt: skip
-        fresh_path = _make_shard(cfg, i, count, [by_id[o] for o in meta["objects"]])
+        fresh_path = _make_shards(cfg, count, [(i, [by_id[o] for o in meta["objects"]])])[0]
         if fresh_path.read_bytes() == path.read_bytes():
             return []
         fresh = gs.read_npz(fresh_path)

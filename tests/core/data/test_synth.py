@@ -188,8 +188,11 @@ def test_parse_shard() -> None:
 
 def test_skipped_objects_leave_the_other_objects_in_their_shards(tmp_path: Path, monkeypatch) -> None:
     made: dict[int, list[str]] = {}
-    monkeypatch.setattr(synth_run, "_make_shard",
-                        lambda cfg, i, n, members: made.setdefault(i, [r.object_id for r in members]))  # fmt: skip
+
+    def record(cfg, n, shards):
+        made.update((i, [r.object_id for r in members]) for i, members in shards)
+
+    monkeypatch.setattr(synth_run, "_make_shards", record)
     ids = [r.object_id for r in read_catalog(synth_run.DEFAULT_CATALOG_PATH)["val"]]
     cfg = synth_run.SynthConfig(split="val", shard="all/3", out=tmp_path, progress=False)
     synth_run.run_synth(cfg)
@@ -279,6 +282,19 @@ def test_smoke_resumes_after_interruption(smoke_shard: Path, smoke_cfg, tmp_path
     path.unlink()
     with pytest.raises(RuntimeError, match="other settings"):
         synth_run.run_synth(cfg)
+
+
+def test_a_worker_pool_across_shards_makes_the_same_bytes(smoke_cfg, tmp_path: Path) -> None:
+    ids = _small_test_objects(3)
+    pooled = dataclasses.replace(smoke_cfg, object_ids=ids, shard="all/2", workers=2, out=tmp_path / "pool")
+    paths = synth_run.run_synth(pooled)
+    assert [p.name for p in paths] == ["shard_000_of_002.npz", "shard_001_of_002.npz"]
+    assert not (tmp_path / "pool" / ".partial" / "test" / "shard_000_of_002").exists()
+    assert not (tmp_path / "pool" / ".partial" / "test" / "shard_001_of_002").exists()
+    for k, path in enumerate(paths):
+        alone = dataclasses.replace(pooled, shard=f"{k}/2", workers=0, out=tmp_path / f"alone{k}")
+        assert synth_run.run_synth(alone)[0].read_bytes() == path.read_bytes()
+    assert sorted(sum((gs.read_meta(gs.read_npz(p))["objects"] for p in paths), [])) == sorted(ids)
 
 
 def test_a_second_seed_is_a_second_pass_next_to_the_first(smoke_shard: Path, smoke_cfg, tmp_path: Path) -> None:
