@@ -172,7 +172,7 @@ def print_stats(cfg: StatsCommand) -> None:
             bars = ", ".join(f"≥ {b}: {n}" for b, n in r["objects_with_at_least"].items())
             line += f"; of its {r['catalog_objects']} objects {bars}"
         if r["in_progress_objects"]:
-            line += f"; {len(r['in_progress_objects'])} objects of the next shard done"
+            line += f"; {len(r['in_progress_objects'])} objects of unfinished shards done"
         print(line)
     if cfg.json is not None:
         cfg.json.parent.mkdir(parents=True, exist_ok=True)
