@@ -41,10 +41,18 @@ def main() -> None:
     ap.add_argument("--draws", type=int, default=2000, help="Monte Carlo draws")
     ap.add_argument("--pass2-cap", type=int, default=20, help="grasps per object of pass 2 (--grasps-per-object)")
     ap.add_argument("--pass2-rounds", type=int, default=4, help="rounds of pass 2 (--max-rounds)")
-    ap.add_argument("--pass2-skip-below", type=int, default=3,
-                    help="leave out of pass 2 the base objects that pass 1 kept fewer than this many grasps of")
-    ap.add_argument("--write-skip-list", type=Path, default=None,
-                    help="write the ids of the objects --pass2-skip-below leaves out here, one per line")
+    ap.add_argument(
+        "--pass2-skip-below",
+        type=int,
+        default=3,
+        help="leave out of pass 2 the base objects that pass 1 kept fewer than this many grasps of",
+    )
+    ap.add_argument(
+        "--write-skip-list",
+        type=Path,
+        default=None,
+        help="write the ids of the objects --pass2-skip-below leaves out here, one per line",
+    )
     ap.add_argument("--round-seconds", type=float, default=11.7, help="wall seconds per round of 32 hands")
     ap.add_argument("--json", type=Path, default=None, help="also write the projection here")
     args = ap.parse_args()
@@ -82,7 +90,8 @@ def main() -> None:
         args.write_skip_list.write_text(
             f"# Base train objects that pass 1 kept fewer than {args.pass2_skip_below} grasps of; pass 2 leaves them"
             f" out.\n# Written by: tools/synth_projection.py --pass2-skip-below {args.pass2_skip_below}"
-            f" --write-skip-list {args.write_skip_list}\n" + "".join(f"{o}\n" for o in skipped))
+            f" --write-skip-list {args.write_skip_list}\n" + "".join(f"{o}\n" for o in skipped)
+        )
     rng = np.random.default_rng(0)
     totals = np.tile(np.array([kept[r.object_id] for r in train], dtype=np.int64), (args.draws, 1))
     rounds_run = np.zeros(args.draws)
