@@ -32,3 +32,10 @@ $SYNTH --split train --shard all/53 --grasps-per-object 10 --max-rounds 4 --iter
 # 10, at 1.2 h of the 2 cores (tools/synth_projection.py --pass2-skip-below 3; the list is frozen in the file).
 $SYNTH --split train --shard all/53 --seed 1 --grasps-per-object 20 --max-rounds 4 --iterations 400 \
   --skip-object-ids $(grep -v '^#' tools/synth_pass2_skip.txt)
+
+# Second top-up (seed 2) of the val/test objects that the passes above left at 1-19 grasps with a pass rate of
+# >= 3 % (up to 18 rounds, 576 hands: at that rate enough for 20 in all; the list is frozen, read off the shards on
+# 2026-12-17). The others short of 20 pass under 2.5 % (dataset card, "Why boxes, jars, cans and fruit ...").
+$SYNTH --split val  --shard all/1 --seed 2 --grasps-per-object 12 --max-rounds 18 --object-ids proc_flashlight_79602
+$SYNTH --split test --shard all/1 --seed 2 --grasps-per-object 14 --max-rounds 18 \
+  --object-ids proc_can_41456 proc_bottle_81580 proc_remote_12996 proc_camera_58027 proc_bottle_93499
