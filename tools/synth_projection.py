@@ -12,8 +12,9 @@ that pass 1 kept fewer than ``--pass2-skip-below`` grasps of (0 keeps them all; 
 ids, the list the production script reads from ``tools/synth_pass2_skip.txt``). The hours are the
 rounds to run times ``--round-seconds``, the wall time of one round with 2 workers on the 2 cores. From the run log's
 shard timestamps and the rounds the shards record (candidates / 32), a round took 11.4 s over train shards 31–51 of
-pass 1 (545 rounds in 104 min, with other jobs on the cores at times) and 10.0 s over the first four shards of pass 2
-(176 rounds in 29 min); the default, 11.7 s, is at the slow end. Monte Carlo over ``--draws`` seeded draws; figures
+pass 1 (545 rounds in 104 min, with other jobs on the cores at times), 10.0 s over the first four shards of pass 2
+(176 rounds in 29 min) and 9.6 s over pass-2 shards 16–19 with the shared worker pool (149 rounds in 23.9 min,
+2026-12-17); the default, 11.7 s, is at the slow end. Monte Carlo over ``--draws`` seeded draws; figures
 are the mean and the 5th–95th percentiles.
 """
 
