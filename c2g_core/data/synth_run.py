@@ -267,15 +267,16 @@ def run_synth(cfg: SynthConfig) -> list[Path]:
     unknown = sorted(skip - {r.object_id for r in recipes})
     if unknown:
         raise ValueError(f"--skip-object-ids names objects that are not among the {cfg.split} objects: {unknown[:5]}")
+    paths = [gs.shard_path(cfg.out, cfg.split, i, count, cfg.seed) for i in indices]
     missing = []
-    for i in indices:
-        if gs.shard_path(cfg.out, cfg.split, i, count, cfg.seed).is_file():
-            logger.info("shard %s exists, skipped", gs.shard_path(cfg.out, cfg.split, i, count, cfg.seed))
+    for i, path in zip(indices, paths):
+        if path.is_file():
+            logger.info("shard %s exists, skipped", path)
         else:
             missing.append((i, [r for k, r in enumerate(recipes) if k % count == i and r.object_id not in skip]))
     if missing:
         _make_shards(cfg, count, missing)
-    return [gs.shard_path(cfg.out, cfg.split, i, count, cfg.seed) for i in indices]
+    return paths
 
 
 def _make_shards(cfg: SynthConfig, count: int, shards: list[tuple[int, list[ObjectRecipe]]]) -> list[Path]:
@@ -286,19 +287,17 @@ def _make_shards(cfg: SynthConfig, count: int, shards: list[tuple[int, list[Obje
     before it still run, so no worker idles at a shard boundary. Results do not depend on this schedule.
     """
     names = [f"{i}/{count}" for i, _ in shards]
-    todo = sum(1 for i, members in shards for r in members
-               if not (gs.partial_dir(cfg.out, cfg.split, i, count, cfg.work_dir, seed=cfg.seed)
-                       / f"{r.object_id}.npz").is_file())  # fmt: skip
+    pdirs = {i: gs.partial_dir(cfg.out, cfg.split, i, count, cfg.work_dir, seed=cfg.seed) for i, _ in shards}
+    todo = sum(not (pdirs[i] / f"{r.object_id}.npz").is_file() for i, members in shards for r in members)
     desc = f"{cfg.split} {names[0]}" if len(names) == 1 else f"{cfg.split} shards {names[0]}…{names[-1]}"
     bar = tqdm(total=sum(len(m) for _, m in shards), desc=desc, disable=not cfg.progress, dynamic_ncols=True)
     members_of = dict(shards)
-    pdirs: dict[int, Path] = {}
     pending: dict[int, int] = {}
     paths: dict[int, Path] = {}
 
     def tasks() -> Iterator[tuple[int, tuple]]:
         for i, members in shards:
-            pdir = pdirs[i] = gs.partial_dir(cfg.out, cfg.split, i, count, cfg.work_dir, seed=cfg.seed)
+            pdir = pdirs[i]
             pdir.mkdir(parents=True, exist_ok=True)
             _check_partial_config(pdir, cfg)
             jobs = [(r, cfg, str(pdir / f"{r.object_id}.npz")) for r in members
