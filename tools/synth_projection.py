@@ -14,7 +14,8 @@ rounds to run times ``--round-seconds``, the wall time of one round with 2 worke
 shard timestamps and the rounds the shards record (candidates / 32), a round took 11.4 s over train shards 31–51 of
 pass 1 (545 rounds in 104 min, with other jobs on the cores at times), 10.0 s over the first four shards of pass 2
 (176 rounds in 29 min) and 9.6 s over pass-2 shards 16–19 with the shared worker pool (149 rounds in 23.9 min,
-2026-12-17); the default, 11.7 s, is at the slow end. Monte Carlo over ``--draws`` seeded draws; figures
+2026-12-17: ``tools/synth_throughput.py docs/results/synth_logs/2026-12-17_train_pass2.log --from 15 --to 19``);
+the default, 11.7 s, is at the slow end. Monte Carlo over ``--draws`` seeded draws; figures
 are the mean and the 5th–95th percentiles.
 """
 
