@@ -19,8 +19,8 @@ $SYNTH --split test --shard all/1 --seed 1 --grasps-per-object 10 --max-rounds 6
   --object-ids proc_bottle_93499 proc_bowl_87499 proc_camera_85982 proc_cellphone_34428 \
   proc_wineglass_66695 proc_wineglass_41794 pb_duck
 
-# Train: pass 1 (seed 0) gives ~8 grasps per object, pass 2 (seed 1) up to 20 more; ~13.6k in all, 536 of the 660
-# objects with >= 10 (tools/synth_projection.py, dataset card "Counts").
+# Train: pass 1 (seed 0) gives ~8 grasps per object, pass 2 (seed 1) up to 20 more; 13,430 in all, 537 of the 660
+# objects with >= 10 (c2g data stats, dataset card "Counts").
 # Train shards 0-9 of pass 1 were made at the default 800 optimisation steps; a paired sweep then showed that 400
 # steps pass 1.5x more candidates per CPU second with the same filter (dataset card, "Optimisation length"), so the
 # rest of train runs at 400. Each shard records its settings, so `c2g data verify` remakes either kind.
