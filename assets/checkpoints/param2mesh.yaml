@@ -1,6 +1,6 @@
 out: runs/param2mesh-cpu
 data: assets/data/grasps
-resume: false
+resume: true
 hand: null
 flat_hand_mean: true
 trainer:
@@ -9,6 +9,11 @@ trainer:
   lr_schedule: cosine
   warmup_steps: 200
   min_lr_ratio: 0.05
+  kl_factor_start: 1.0
+  kl_factor_end: 1.0
+  kl_ramp:
+  - 0.0
+  - 1.0
   weight_decay: 0.0
   epochs: 100000
   max_steps: 3000
@@ -19,7 +24,7 @@ trainer:
     translation: 0.01
   amp: bf16
   device: auto
-  threads: 1
+  threads: 2
   seed: 0
   num_workers: 0
   val_every: 500
@@ -28,7 +33,7 @@ trainer:
   checkpoint_minutes: 10.0
   keep_checkpoints: 3
   grad_clip: null
-  progress: false
+  progress: true
 synthetic:
   num_train: 64
   num_val: 16
