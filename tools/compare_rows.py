@@ -1,6 +1,10 @@
 """Paired comparison of two rows of a `c2g eval` results.json (same objects, same grasp indices).
 
     python tools/compare_rows.py docs/results/test/results.json --a wo-pap --b pap --metric vol_cm3
+    python tools/compare_rows.py OLD/results.json --against docs/results/test/results.json --a pap --metric success
+
+With ``--against``, row ``--a`` of the first file is compared with row ``--b`` (default: the same row) of the
+second, e.g. the same row under two sets of weights.
 
 Prints the two means, the mean paired difference b − a with a bootstrap 95 % interval over objects, and how many
 grasps went down, up or stayed.
@@ -21,22 +25,25 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("results", type=Path, help="results.json written by c2g eval")
     ap.add_argument("--a", default="wo-pap", help="row key of the baseline (default: wo-pap)")
-    ap.add_argument("--b", default="pap", help="row key compared with it (default: pap)")
+    ap.add_argument("--b", default=None, help="row key compared with it (default: pap, or --a with --against)")
+    ap.add_argument("--against", type=Path, default=None, help="a second results.json that holds row --b")
     ap.add_argument("--metric", default="vol_cm3", help="per-grasp field (default: vol_cm3)")
     ap.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     args = ap.parse_args()
-    grasps = json.loads(args.results.read_text())["grasps"]
-    rows = {g["row"] for g in grasps}
+    args.b = args.b or (args.a if args.against else "pap")
     args.a, args.b = (ROW_NAMES.get(k, k) for k in (args.a, args.b))  # row keys or the table's names
-    for key in (args.a, args.b):
-        if key not in rows:
-            raise SystemExit(f"{args.results}: no row '{key}' (rows: {sorted(rows)})")
-    val = {(g["row"], g["object"], g["index"]): float(g[args.metric]) for g in grasps}
-    pairs = sorted((o, i) for (r, o, i) in val if r == args.a and (args.b, o, i) in val)
-    a = np.array([val[(args.a, o, i)] for o, i in pairs])
-    b = np.array([val[(args.b, o, i)] for o, i in pairs])
+    files = {"a": args.results, "b": args.against or args.results}
+    val = {}
+    for side, key in (("a", args.a), ("b", args.b)):
+        grasps = json.loads(files[side].read_text())["grasps"]
+        if key not in {g["row"] for g in grasps}:
+            raise SystemExit(f"{files[side]}: no row '{key}' (rows: {sorted({g['row'] for g in grasps})})")
+        val.update({(side, g["object"], g["index"]): float(g[args.metric]) for g in grasps if g["row"] == key})
+    pairs = sorted((o, i) for (r, o, i) in val if r == "a" and ("b", o, i) in val)
+    a = np.array([val[("a", o, i)] for o, i in pairs])
+    b = np.array([val[("b", o, i)] for o, i in pairs])
     objects = sorted({o for o, _ in pairs})
-    per_obj = np.array([np.mean([val[(args.b, o, i)] - val[(args.a, o, i)] for oo, i in pairs if oo == o])
+    per_obj = np.array([np.mean([val[("b", o, i)] - val[("a", o, i)] for oo, i in pairs if oo == o])
                         for o in objects])  # fmt: skip
     rng = np.random.default_rng(args.seed)
     boot = [per_obj[rng.integers(0, len(per_obj), len(per_obj))].mean() for _ in range(10000)]

@@ -9,11 +9,6 @@ trainer:
   lr_schedule: cosine
   warmup_steps: 200
   min_lr_ratio: 0.05
-  kl_factor_start: 1.0
-  kl_factor_end: 1.0
-  kl_ramp:
-  - 0.0
-  - 1.0
   weight_decay: 0.0
   epochs: 100000
   max_steps: 7500
@@ -24,7 +19,7 @@ trainer:
     translation: 0.01
   amp: bf16
   device: auto
-  threads: 2
+  threads: 1
   seed: 0
   num_workers: 0
   val_every: 500
@@ -33,7 +28,7 @@ trainer:
   checkpoint_minutes: 10.0
   keep_checkpoints: 3
   grad_clip: null
-  progress: true
+  progress: false
 synthetic:
   num_train: 64
   num_val: 16
