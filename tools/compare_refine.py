@@ -3,7 +3,10 @@
     .venv/bin/python tools/compare_refine.py --objects mug duck bunny --grasps-per-object 8 --out out/compare_refine
 
 Each variant is one `c2g eval --rows pap` run with a different ``RefineConfig``; the `Ours w/o PAP` row (no
-refinement) is run once as the baseline. Prints a markdown table and writes ``<out>/compare.json``.
+refinement) is run once as the baseline. ``--variants`` picks the group: ``reduction`` (the consistency reduction and
+the learning rate) or ``weights`` (the loss weights, the selection thresholds and the step count, each changed alone
+from the defaults). Prints a markdown table and writes ``<out>/compare.json``; each run's ``results.json`` is in
+``<out>/<run>/`` for ``tools/compare_rows.py --against``.
 """
 
 from __future__ import annotations
@@ -14,17 +17,28 @@ import json
 from pathlib import Path
 
 from c2g_core.pipeline import GraspEngine
-from c2g_core.refine import RefineConfig
+from c2g_core.refine import RefineConfig, refine_preset
 from c2g_core.scripts.evaluate import EvalConfig, run_eval
 
 # Each variant pins its learning rate, so the table does not move when the default does (it was 2e-4, the paper's,
 # when the README tables were measured; it is now 2e-3).
-VARIANTS: dict[str, RefineConfig] = {
+REDUCTION_VARIANTS: dict[str, RefineConfig] = {
     "paper (sum over points, lr 2e-4)": RefineConfig(consistency_reduction="sum", lr=2e-4),
     "mean over points, lr 2e-4": RefineConfig(lr=2e-4),
     "mean, lr 1e-3": RefineConfig(lr=1e-3),
     "mean, lr 2e-3 (official ObMan lr, the default)": RefineConfig(lr=2e-3),
 }
+# One setting changed at a time from the defaults (lr 2e-3, mean reduction, w 0.1 / 2 / 0.2, the paper's selection).
+WEIGHT_VARIANTS: dict[str, RefineConfig] = {
+    "defaults": RefineConfig(),
+    "w_cst 1 (10x)": RefineConfig(w_cst=1.0),
+    "w_cst 10 (100x)": RefineConfig(w_cst=10.0),
+    "w_ptr 1 (half)": RefineConfig(w_ptr=1.0),
+    "2 mm penetration tolerated by the selection": RefineConfig(inside_margin_m=0.002),
+    "the official code's selection thresholds": refine_preset("official"),
+    "100 steps": RefineConfig(steps=100),
+}
+VARIANT_GROUPS = {"reduction": REDUCTION_VARIANTS, "weights": WEIGHT_VARIANTS}
 
 
 def main() -> None:
@@ -35,12 +49,15 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--out", type=Path, default=Path("out/compare_refine"))
+    ap.add_argument("--variants", choices=sorted(VARIANT_GROUPS), default="reduction", help="the group of variants")
+    ap.add_argument("--checkpoint", type=Path, default=None, help="as `c2g eval --checkpoint` (default: shipped)")
     args = ap.parse_args()
-    engine = GraspEngine.from_pretrained()
+    engine = GraspEngine.from_pretrained(args.checkpoint)
     base = EvalConfig(objects=tuple(args.objects), grasps_per_object=args.grasps_per_object, seed=args.seed,
-                      workers=args.workers, limit_objects=args.limit_objects, progress=False)  # fmt: skip
+                      workers=args.workers, limit_objects=args.limit_objects, checkpoint=args.checkpoint,
+                      progress=False)  # fmt: skip
     runs = {"none (Ours w/o PAP)": dataclasses.replace(base, rows=("wo-pap",), out=args.out / "none")}
-    for i, (name, ref) in enumerate(VARIANTS.items()):
+    for i, (name, ref) in enumerate(VARIANT_GROUPS[args.variants].items()):
         runs[name] = dataclasses.replace(base, rows=("pap",), refine=ref, out=args.out / f"variant_{i}")
     table = {}
     for name, cfg in runs.items():
