@@ -22,6 +22,10 @@ from c2g_core.metrics.success import MAX_SD_CM, MAX_VOL_CM3
 DROPPED_SD_CM = 10.0
 
 
+def _pct(mask: np.ndarray) -> float:
+    return float(100 * mask.mean())
+
+
 def failure_modes(grasps: list[dict]) -> dict[str, dict[str, float]]:
     """Per row: n, and the percentages ok / vol_only / sd_only / both / dropped / no_penetration."""
     by_row: dict[str, list[dict]] = defaultdict(list)
@@ -32,10 +36,9 @@ def failure_modes(grasps: list[dict]) -> dict[str, dict[str, float]]:
         vol = np.array([g["vol_cm3"] for g in gs])
         sd = np.array([g["sd_cm"] for g in gs])
         bad_vol, bad_sd = vol >= MAX_VOL_CM3, sd >= MAX_SD_CM
-        pct = lambda m: float(100 * m.mean())  # noqa: E731
-        out[row] = {"n": len(gs), "ok": pct(~bad_vol & ~bad_sd), "vol_only": pct(bad_vol & ~bad_sd),
-                    "sd_only": pct(~bad_vol & bad_sd), "both": pct(bad_vol & bad_sd),
-                    "dropped": pct(sd > DROPPED_SD_CM), "no_penetration": pct(vol == 0)}  # fmt: skip
+        out[row] = {"n": len(gs), "ok": _pct(~bad_vol & ~bad_sd), "vol_only": _pct(bad_vol & ~bad_sd),
+                    "sd_only": _pct(~bad_vol & bad_sd), "both": _pct(bad_vol & bad_sd),
+                    "dropped": _pct(sd > DROPPED_SD_CM), "no_penetration": _pct(vol == 0)}  # fmt: skip
     return out
 
 
