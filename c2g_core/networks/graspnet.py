@@ -15,7 +15,7 @@ from c2g_core.losses.anatomy import joint_limit_loss
 from c2g_core.losses.consistency import contact_consistency_loss
 from c2g_core.losses.penetration import penetration_loss
 from c2g_core.losses.reconstruction import geodesic_rotation_loss, translation_loss, vertex_loss
-from c2g_core.networks.contact_frame import contact_frame
+from c2g_core.networks.contact_frame import ContactFrame, contact_frame
 from c2g_core.networks.hand_head import (
     HandConditionedModule,
     HandPrediction,
@@ -25,7 +25,7 @@ from c2g_core.networks.hand_head import (
     params_to_rotmats,
 )
 from c2g_core.networks.pointnet import PointNetEncoder, PointNetEncoderConfig, make_norm
-from c2g_core.structs import GraspSample
+from c2g_core.structs import GraspSample, HandParams
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,6 +70,14 @@ class GraspNetConfig:
     equivariant by construction instead of by SO(3) augmentation (far fewer samples and steps)."""
     weights: GraspLossWeights = GraspLossWeights()
     """Loss weights."""
+    hypotheses: int = 1
+    """Hands predicted per contact map (1: the paper). With more, training is winner-takes-all over the weighted
+    reconstruction loss (multiple-choice learning: each hypothesis can specialise in some of the grasps a map allows
+    instead of all regressing to their average), and the forward pass returns, per map, the hypothesis with the
+    lowest weighted consistency + penetration loss against the input map, which needs no GT."""
+    wta_relax: float = 0.05
+    """Share of each reconstruction term spread evenly over all hypotheses (relaxed winner-takes-all, so that no
+    hypothesis stops learning); used only when ``hypotheses`` > 1."""
 
 
 def gt_hand(hand: HandModel, batch: GraspSample) -> tuple[Tensor, Tensor]:
@@ -108,11 +116,29 @@ class GraspNet(HandConditionedModule):
             layers += [nn.Linear(d, w), make_norm(cfg.norm, w), nn.ReLU(inplace=True)]
             d = w
         self.mlp = nn.Sequential(*layers)
-        self.rot_head = nn.Linear(d, 16 * 6)
-        self.transl_head = nn.Linear(d, 3)
-        init_rot6d_head(self.rot_head)
+        if cfg.hypotheses < 1:
+            raise ValueError(f"GraspNetConfig.hypotheses must be at least 1, got {cfg.hypotheses}")
+        self.rot_head = nn.Linear(d, cfg.hypotheses * 16 * 6)
+        self.transl_head = nn.Linear(d, cfg.hypotheses * 3)
+        init_rot6d_head(self.rot_head, 16 * cfg.hypotheses)
         nn.init.normal_(self.transl_head.weight, std=1e-3)
         nn.init.zeros_(self.transl_head.bias)
+
+    def forward_all(
+        self, points: Float[Tensor, "batch num_points 3"], contact: Float[Tensor, "batch num_points"]
+    ) -> HandPrediction:
+        """Every hypothesis for each (object cloud, contact map): ``batch · hypotheses`` hands, map-major (hand
+        ``b · hypotheses + m`` is hypothesis ``m`` of map ``b``)."""
+        m = self.cfg.hypotheses
+        frame = contact_frame(points, contact) if self.cfg.frame == "contact" else None
+        xyz = points if frame is None else frame.to_local(points)
+        x = torch.cat([xyz, contact[..., None].to(points.dtype)], dim=-1)
+        h = self.mlp(self.encoder(x).global_feat)
+        b = h.shape[0]
+        if frame is not None and m > 1:
+            frame = ContactFrame(frame.rot.repeat_interleave(m, 0), frame.origin.repeat_interleave(m, 0))
+        return hand_from_rot6d(self.hand, self.rot_head(h).reshape(b * m, 96), self.transl_head(h).reshape(b * m, 3),
+                               frame)  # fmt: skip
 
     def forward(
         self, points: Float[Tensor, "batch num_points 3"], contact: Float[Tensor, "batch num_points"]
@@ -124,19 +150,46 @@ class GraspNet(HandConditionedModule):
             contact: Contact map C' in ``[0, 1]`` (GT, reconstructed or generated).
 
         Returns:
-            Parameters, rotations and the posed mesh of ``self.hand``.
+            Parameters, rotations and the posed mesh of ``self.hand`` (with several hypotheses, the one chosen by
+            :meth:`hypothesis_scores`).
         """
-        frame = contact_frame(points, contact) if self.cfg.frame == "contact" else None
-        xyz = points if frame is None else frame.to_local(points)
-        x = torch.cat([xyz, contact[..., None].to(points.dtype)], dim=-1)
-        h = self.mlp(self.encoder(x).global_feat)
-        return hand_from_rot6d(self.hand, self.rot_head(h), self.transl_head(h), frame)
+        pred = self.forward_all(points, contact)
+        m = self.cfg.hypotheses
+        if m == 1:
+            return pred
+        with torch.no_grad():
+            best = self.hypothesis_scores(points, contact, pred).argmin(dim=1)
+        return take_hands(pred, torch.arange(len(best), device=best.device) * m + best)
+
+    @torch.no_grad()
+    def hypothesis_scores(
+        self, points: Float[Tensor, "batch num_points 3"], contact: Float[Tensor, "batch num_points"],
+        pred: HandPrediction,
+    ) -> Float[Tensor, "batch hypotheses"]:  # fmt: skip
+        """λ_cst·L_cst + λ_ptr·L_ptr of each hypothesis of :meth:`forward_all` against its input map (lower is
+        better)."""
+        m = self.cfg.hypotheses
+        with full_precision(points.device):
+            pts, con = points.float().repeat_interleave(m, 0), contact.float().repeat_interleave(m, 0)
+            ids = self.hand.prior_ids if self.cfg.consistency_vertices == "prior" else None
+            cst = contact_consistency_loss(con, pts, pred.vertices.float(), ids,
+                                           reduction=self.cfg.consistency_reduction, fast_search=True)  # fmt: skip
+            ptr = penetration_loss(pts, pred.vertices.float(), self.hand.faces, self.cfg.penetration_form)
+        w = self.cfg.weights
+        return (w.consistency * cst + w.penetration * ptr).reshape(-1, m)
 
     def loss_dict(self, batch: GraspSample) -> dict[str, Tensor]:
-        """Per-sample unweighted terms; ``batch.contact`` is the input map C' (GT or reconstructed)."""
-        pred = self(batch.points, batch.contact)
+        """Per-sample unweighted terms; ``batch.contact`` is the input map C' (GT or reconstructed).
+
+        With several hypotheses, each reconstruction term is the winner's (the hypothesis with the lowest weighted
+        reconstruction loss) blended with the mean over hypotheses by ``wta_relax``; the other terms are the
+        winner's."""
+        pred = self.forward_all(batch.points, batch.contact)
         with full_precision(batch.points.device):
-            terms = hand_reconstruction_terms(self.hand, pred, batch, self.cfg.vertex_form)
+            if self.cfg.hypotheses == 1:
+                terms = hand_reconstruction_terms(self.hand, pred, batch, self.cfg.vertex_form)
+            else:
+                terms, pred = self._winner_takes_all(pred, batch)
             ids = self.hand.prior_ids if self.cfg.consistency_vertices == "prior" else None
             terms["penetration"] = penetration_loss(
                 batch.points, pred.vertices, self.hand.faces, self.cfg.penetration_form
@@ -147,6 +200,22 @@ class GraspNet(HandConditionedModule):
             )
             terms["joint_limit"] = joint_limit_loss(self.hand, pred.params.hand_pose)
         return terms
+
+    def _winner_takes_all(self, pred: HandPrediction, batch: GraspSample) -> tuple[dict[str, Tensor], HandPrediction]:
+        """Reconstruction terms of the winning hypotheses (relaxed by ``wta_relax``) and the winners."""
+        m = self.cfg.hypotheses
+        gt_rot, gt_verts = gt_hand(self.hand, batch)
+        every = {
+            "vertex": vertex_loss(pred.vertices, gt_verts.repeat_interleave(m, 0), self.cfg.vertex_form),
+            "transl": translation_loss(pred.params.transl, batch.transl.repeat_interleave(m, 0)),
+            "pose": geodesic_rotation_loss(pred.rotmats, gt_rot.repeat_interleave(m, 0)),
+        }
+        every = {k: v.reshape(-1, m) for k, v in every.items()}
+        w = self.cfg.weights
+        best = (w.vertex * every["vertex"] + w.transl * every["transl"] + w.pose * every["pose"]).argmin(1)
+        relax = self.cfg.wta_relax
+        terms = {k: (1 - relax) * v.gather(1, best[:, None])[:, 0] + relax * v.mean(1) for k, v in every.items()}
+        return terms, take_hands(pred, torch.arange(len(best), device=best.device) * m + best)
 
     def loss_weights(self) -> dict[str, float]:
         """Weights of the terms of :meth:`loss_dict`."""
@@ -159,6 +228,15 @@ class GraspNet(HandConditionedModule):
         pred = self(batch.points, batch.contact)
         with full_precision(batch.points.device):
             return grasp_metrics(self.hand, pred, batch)
+
+
+def take_hands(pred: HandPrediction, index: Tensor) -> HandPrediction:
+    """The hands ``index`` of a prediction (every field indexed along the batch)."""
+    p = pred.params
+    return HandPrediction(
+        params=HandParams(p.global_orient[index], p.hand_pose[index], p.transl[index]),
+        rotmats=pred.rotmats[index], vertices=pred.vertices[index], joints=pred.joints[index],
+    )  # fmt: skip
 
 
 def grasp_metrics(hand: HandModel, pred: HandPrediction, batch: GraspSample) -> dict[str, Tensor]:

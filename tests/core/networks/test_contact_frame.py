@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import pytest
 import torch
 
 from c2g_core.geometry import compute_contact_map, load_object
@@ -35,7 +36,8 @@ def test_frame_is_a_proper_rotation_at_the_contact_centroid() -> None:
     assert ((frame.origin - points.mean(1)) * frame.rot[..., 2]).sum(-1).min() > 0
 
 
-def test_frame_and_graspnet_are_equivariant() -> None:
+@pytest.mark.parametrize("hypotheses", [1, 3])
+def test_frame_and_graspnet_are_equivariant(hypotheses: int) -> None:
     points, contact = _scene()
     rot = random_rotations(3, 180.0, torch.Generator().manual_seed(0))
     shift = torch.tensor([[0.01, -0.02, 0.03]]).expand(3, -1)
@@ -44,7 +46,7 @@ def test_frame_and_graspnet_are_equivariant() -> None:
     torch.testing.assert_close(f1.rot, rot @ f0.rot, atol=1e-4, rtol=0)
     torch.testing.assert_close(f0.to_local(points), f1.to_local(moved), atol=1e-5, rtol=0)
 
-    cfg = dataclasses.replace(GRASP_MODELS["smoke"], frame="contact")
+    cfg = dataclasses.replace(GRASP_MODELS["smoke"], frame="contact", hypotheses=hypotheses)
     net = GraspNet(cfg, cached_default_hand()).eval()
     with torch.no_grad():
         a, b = net(points, contact), net(moved, contact)

@@ -1,3 +1,5 @@
+import dataclasses
+
 import pytest
 import torch
 
@@ -52,6 +54,52 @@ def test_graspnet_loss_dict_backward():
     sum(v.mean() for v in terms.values()).backward()
     assert all(p.grad is not None for p in net.parameters())
     assert set(net.eval().metrics_dict(batch)) >= {"vertex_err_cm", "touch_rate", "penetration_cm"}
+
+
+def _multi(hypotheses: int, relax: float = 0.05) -> GraspNet:
+    cfg = dataclasses.replace(GRASP_MODELS["smoke"], hypotheses=hypotheses, wta_relax=relax)
+    torch.manual_seed(0)
+    net = GraspNet(cfg, cached_default_hand())
+    with torch.no_grad():  # spread the hypotheses apart, as training would
+        net.rot_head.bias.add_(0.3 * torch.randn_like(net.rot_head.bias))
+        net.transl_head.bias.add_(0.03 * torch.randn_like(net.transl_head.bias))
+    return net
+
+
+def test_one_hypothesis_keeps_the_paper_head():
+    net = GraspNet(GRASP_MODELS["smoke"], cached_default_hand())
+    assert net.rot_head.out_features == 96 and net.transl_head.out_features == 3
+    with pytest.raises(ValueError, match="hypotheses"):
+        GraspNet(dataclasses.replace(GRASP_MODELS["smoke"], hypotheses=0), cached_default_hand())
+
+
+def test_forward_returns_the_best_scoring_hypothesis():
+    net = _multi(4).eval()
+    batch = _batch(net.hand, 3, 64)
+    with torch.no_grad():
+        every = net.forward_all(batch.points, batch.contact)
+        scores = net.hypothesis_scores(batch.points, batch.contact, every)
+        pred = net(batch.points, batch.contact)
+    assert every.vertices.shape == (12, net.hand.num_verts, 3) and scores.shape == (3, 4)
+    best = scores.argmin(1)
+    assert len(set(best.tolist())) > 1 or scores.std(1).min() > 0  # the hypotheses differ
+    expect = every.vertices.reshape(3, 4, -1, 3)[torch.arange(3), best]
+    torch.testing.assert_close(pred.vertices, expect, atol=0, rtol=0)
+
+
+def test_winner_takes_all_trains_only_the_winner():
+    net = _multi(3, relax=0.0).eval()  # eval: batch norm with a single sample
+    batch = _batch(net.hand, 1, 64)
+    every = net.forward_all(batch.points, batch.contact)
+    vertex = (every.vertices - batch.hand_verts).norm(dim=-1).mean(-1)  # the "l2" form, per hypothesis
+    terms = net.loss_dict(batch)
+    assert float(terms["vertex"][0]) in [pytest.approx(float(v), abs=1e-6) for v in vertex]
+    terms["vertex"].sum().backward()
+    grad = net.transl_head.weight.grad.reshape(3, 3, -1).abs().sum((1, 2))
+    assert int((grad > 0).sum()) == 1  # only the winner learns from this sample
+    relaxed = _multi(3, relax=0.05).eval()
+    relaxed.loss_dict(batch)["vertex"].sum().backward()
+    assert bool((relaxed.transl_head.weight.grad.reshape(3, 3, -1).abs().sum((1, 2)) > 0).all())
 
 
 @pytest.mark.parametrize(("batch", "num_points"), [(2, 40), (4, 90)])

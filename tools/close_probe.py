@@ -1,0 +1,105 @@
+"""Does the synthesiser's close-until-contact step help the pipeline's hands? Extra `c2g eval` rows that close them.
+
+    .venv/bin/python tools/close_probe.py --objects val --grasps-per-object 8 --out docs/results/close_probe_val
+
+Runs `c2g eval --rows wo-pap pap` and adds one row per variant below: the hands of a source row (GraspNet's, or
+after PAP) passed through ``c2g_core.data.synth.close_fingers`` with a ``CloseConfig`` (open fingers deeper than
+``max_penetration``, then bend each finger onto the surface and squeeze by at most ``squeeze``; the fingers'
+joint angles are clamped to the hand's limits, as in the synthesiser). The close step runs on the synthesiser's
+SDF grid of the object (about 2.5 mm spacing). All rows share the latent codes and GraspNet hands, so
+``tools/compare_rows.py OUT/results.json --a Ours --b 'Ours + close'`` gives paired differences. Not part of
+c2g's pipeline: a measurement (README, "Refinement settings").
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import torch
+import trimesh
+
+from c2g_core.data import synth
+from c2g_core.hand.anatomy import anatomical_angles
+from c2g_core.pipeline import GraspEngine
+from c2g_core.scripts import evaluate
+from c2g_core.structs import HandParams
+
+# (row name, source row, CloseConfig overrides)
+VARIANTS: list[tuple[str, str, dict[str, float]]] = [
+    ("Ours + close", "Ours", {}),
+    ("Ours + close, squeeze 1 mm", "Ours", {"squeeze": 0.001}),
+    ("Ours + close, squeeze 1.5 mm, revert past 3 mm", "Ours", {"squeeze": 0.0015, "max_penetration": 0.003}),
+    ("Ours + close, squeeze 3 mm, revert past 4 mm", "Ours", {"squeeze": 0.003, "max_penetration": 0.004}),
+    ("w/o PAP + close", "Ours w/o PAP", {}),
+    ("w/o PAP + close, squeeze 1.5 mm, revert past 3 mm", "Ours w/o PAP", {"squeeze": 0.0015,
+                                                                           "max_penetration": 0.003}),
+]  # fmt: skip
+
+
+def close_hands(engine: GraspEngine, mesh, params: HandParams, cfg: synth.CloseConfig) -> HandParams:
+    """Close the fingers of absolute-pose hands on one object with the synthesiser's step."""
+    hand = engine.hand
+    ocfg = synth.OptimConfig()
+    sdf = synth.object_sdf(trimesh.Trimesh(mesh.vertices, mesh.faces, process=False), ocfg)
+    points = torch.tensor(np.array(mesh.points[: ocfg.inside_points], dtype=np.float32))  # unused by the close step
+    ev = synth._Evaluator(hand, _context(hand), sdf, points, ocfg)
+    angles = anatomical_angles(params.hand_pose.float(), hand.joint_frames).reshape(-1, 45)
+    x = torch.cat([params.transl.float(), params.global_orient.float(), angles], dim=1)
+    with torch.no_grad():
+        x = synth.close_fingers(ev, x, cfg)
+    orient, pose, transl = ev.pose(x)
+    return HandParams(orient, pose, transl)
+
+
+_CONTEXTS: dict[int, synth.HandContext] = {}
+
+
+def _context(hand) -> synth.HandContext:
+    if id(hand) not in _CONTEXTS:
+        _CONTEXTS[id(hand)] = synth.hand_context(hand)
+    return _CONTEXTS[id(hand)]
+
+
+def _generate_rows(engine: GraspEngine, obj: evaluate.EvalObject, cfg: evaluate.EvalConfig):
+    out = _BASE_GENERATE_ROWS(engine, obj, cfg)
+    by_row = {g.row: g for g in out}
+    for name, source, overrides in VARIANTS:
+        g = by_row[source]
+        params = HandParams.from_numpy(g.params["global_orient"], g.params["hand_pose"], g.params["transl"])
+        closed = close_hands(engine, obj.mesh, params, synth.CloseConfig(**overrides))
+        p = {k: np.asarray(v, dtype=np.float32) for k, v in closed.to_numpy().items()}
+        out.append(evaluate.RowGrasps(name, obj.name, engine.hand_vertices(closed).astype(np.float32), p))
+    return out
+
+
+_BASE_GENERATE_ROWS = evaluate.generate_rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--objects", nargs="+", default=["val"], help="as `c2g eval --objects` (default: val)")
+    ap.add_argument("--grasps-per-object", type=int, default=8, help="hands per object and row (default: 8)")
+    ap.add_argument("--workers", type=int, default=2, help="simulation processes (default: 2)")
+    ap.add_argument("--checkpoint", type=Path, default=None, help="weights folder (default: the shipped ones)")
+    ap.add_argument("--out", type=Path, default=Path("out/close_probe"), help="output folder (results.json, ...)")
+    args = ap.parse_args()
+    for name, _, _ in VARIANTS:  # the extra rows are summarised like the paper's
+        evaluate.ROW_NAMES[name] = name
+    evaluate.generate_rows = _generate_rows
+    cfg = evaluate.EvalConfig(objects=tuple(args.objects), grasps_per_object=args.grasps_per_object,
+                              rows=("wo-pap", "pap"), workers=args.workers, checkpoint=args.checkpoint,
+                              out=args.out)  # fmt: skip
+    results = evaluate.run_eval(cfg)
+    print("| row | Dep (cm) | Vol (cm³) | SD (cm) | CR (%) | GSR (%) |\n|---|---:|---:|---:|---:|---:|")
+    for name, r in results["rows"].items():
+        print(
+            f"| {name} | {r['dep_cm']:.2f} | {r['vol_cm3']:.2f} | {r['sd_mean_cm']:.2f} | {r['cr_pct']:.0f} | "
+            f"{r['gsr_pct']:.1f} |"
+        )
+    print(f"wrote {args.out}/results.json")
+
+
+if __name__ == "__main__":
+    main()

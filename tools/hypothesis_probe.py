@@ -1,0 +1,84 @@
+"""Each hypothesis of a multi-hypothesis GraspNet on its own, as extra `c2g eval` rows (PAP-refined).
+
+    .venv/bin/python tools/hypothesis_probe.py --checkpoint DIR --objects val --grasps-per-object 8 --out OUT
+
+``DIR`` holds a GraspNet trained with ``--model.hypotheses M`` (M > 1). Runs `c2g eval --rows pap` (the hypothesis
+that ``GraspNet.hypothesis_scores`` picks) and adds one row per hypothesis m, "hypothesis m": the same contact maps,
+GraspNet's m-th hand, refined by PAP. All rows share the latent codes, so the rows differ only in the choice of
+hypothesis; ``tools/compare_rows.py OUT/results.json --a Ours --b 'hypothesis 0'`` gives paired differences, and the
+printed "any hypothesis" line is the GSR a perfect chooser would reach (an upper bound, not a method).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from c2g_core.networks.graspnet import take_hands
+from c2g_core.pipeline import GraspEngine, GraspPrediction
+from c2g_core.scripts import evaluate
+
+_BASE_GENERATE_ROWS = evaluate.generate_rows
+
+
+def _hypothesis(engine: GraspEngine, obj, contact: np.ndarray, m: int) -> GraspPrediction:
+    """GraspNet's m-th hypothesis for each map (the engine's own preparation of the object)."""
+    net = engine.graspnet
+    with torch.no_grad():
+        points = torch.as_tensor(np.array(obj.points, dtype=np.float32))[None].expand(len(contact), -1, -1)
+        every = net.forward_all(points, torch.as_tensor(np.asarray(contact, dtype=np.float32)))
+        pred = take_hands(every, torch.arange(len(contact)) * net.cfg.hypotheses + m)
+    return GraspPrediction(params=pred.params, vertices=pred.vertices.numpy())
+
+
+def _generate_rows(engine: GraspEngine, obj: evaluate.EvalObject, cfg: evaluate.EvalConfig):
+    out = _BASE_GENERATE_ROWS(engine, obj, cfg)
+    contact = engine.decode_contact(
+        obj.mesh, engine.sample_latents(cfg.grasps_per_object, evaluate.object_seed(cfg.seed, obj.name))
+    )
+    for m in range(engine.graspnet.cfg.hypotheses):
+        pred = _hypothesis(engine, obj.mesh, contact, m)
+        res = engine.refine(obj.mesh, contact, pred.params, mode="pap", steps=cfg.refine.steps, record=False,
+                            cfg=cfg.refine)  # fmt: skip
+        p = {k: np.asarray(v, dtype=np.float32) for k, v in res.params.to_numpy().items()}
+        verts = engine.hand_vertices(res.params).astype(np.float32)
+        out.append(evaluate.RowGrasps(f"hypothesis {m}", obj.name, verts, p))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--checkpoint", type=Path, required=True, help="weights folder with a multi-hypothesis GraspNet")
+    ap.add_argument("--objects", nargs="+", default=["val"], help="as `c2g eval --objects` (default: val)")
+    ap.add_argument("--grasps-per-object", type=int, default=8, help="hands per object and row (default: 8)")
+    ap.add_argument("--workers", type=int, default=2, help="simulation processes (default: 2)")
+    ap.add_argument("--out", type=Path, default=Path("out/hypothesis_probe"), help="output folder")
+    args = ap.parse_args()
+    engine = GraspEngine.from_pretrained(args.checkpoint)
+    m = engine.graspnet.cfg.hypotheses
+    if m < 2:
+        raise SystemExit(f"{args.checkpoint}: GraspNet has {m} hypothesis; train one with --model.hypotheses M > 1")
+    for i in range(m):
+        evaluate.ROW_NAMES[f"hypothesis {i}"] = f"hypothesis {i}"
+    evaluate.generate_rows = _generate_rows
+    cfg = evaluate.EvalConfig(objects=tuple(args.objects), grasps_per_object=args.grasps_per_object, rows=("pap",),
+                              workers=args.workers, checkpoint=args.checkpoint, out=args.out)  # fmt: skip
+    results = evaluate.run_eval(cfg, engine)
+    print("| row | Dep (cm) | Vol (cm³) | SD (cm) | CR (%) | GSR (%) |\n|---|---:|---:|---:|---:|---:|")
+    for name, r in results["rows"].items():
+        print(f"| {name} | {r['dep_cm']:.2f} | {r['vol_cm3']:.2f} | {r['sd_mean_cm']:.2f} | {r['cr_pct']:.0f} | "
+              f"{r['gsr_pct']:.1f} |")  # fmt: skip
+    ok: dict[tuple[str, int], bool] = {}
+    for r in results["grasps"]:
+        if r["row"].startswith("hypothesis"):
+            key = (r["object"], r["index"])
+            ok[key] = ok.get(key, False) or r["success"]
+    print(f"any hypothesis succeeds: {100 * np.mean(list(ok.values())):.1f} % of {len(ok)} maps")
+    print(f"wrote {args.out}/results.json")
+
+
+if __name__ == "__main__":
+    main()
