@@ -91,7 +91,7 @@ def test_winner_takes_all_trains_only_the_winner():
     net = _multi(3, relax=0.0).eval()  # eval: batch norm with a single sample
     batch = _batch(net.hand, 1, 64)
     every = net.forward_all(batch.points, batch.contact)
-    vertex = (every.vertices - batch.hand_verts).norm(dim=-1).mean(-1)  # the "l2" form, per hypothesis
+    vertex = (every.vertices - batch.hand_verts).norm(dim=-1).mean(-1).detach()  # the "l2" form, per hypothesis
     terms = net.loss_dict(batch)
     assert float(terms["vertex"][0]) in [pytest.approx(float(v), abs=1e-6) for v in vertex]
     terms["vertex"].sum().backward()
