@@ -93,7 +93,7 @@ def test_winner_takes_all_trains_only_the_winner():
     every = net.forward_all(batch.points, batch.contact)
     vertex = (every.vertices - batch.hand_verts).norm(dim=-1).mean(-1).detach()  # the "l2" form, per hypothesis
     terms = net.loss_dict(batch)
-    assert float(terms["vertex"][0]) in [pytest.approx(float(v), abs=1e-6) for v in vertex]
+    assert float(terms["vertex"][0].detach()) in [pytest.approx(float(v), abs=1e-6) for v in vertex]
     terms["vertex"].sum().backward()
     grad = net.transl_head.weight.grad.reshape(3, 3, -1).abs().sum((1, 2))
     assert int((grad > 0).sum()) == 1  # only the winner learns from this sample
