@@ -14,6 +14,7 @@ c2g's pipeline: a measurement (README, "Refinement settings").
 from __future__ import annotations
 
 import argparse
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -38,8 +39,10 @@ VARIANTS: list[tuple[str, str, dict[str, float]]] = [
 ]  # fmt: skip
 
 
-def close_hands(engine: GraspEngine, mesh, params: HandParams, cfg: synth.CloseConfig) -> HandParams:
-    """Close the fingers of absolute-pose hands on one object with the synthesiser's step."""
+def close_hands(
+    engine: GraspEngine, mesh, params: HandParams, cfgs: list[synth.CloseConfig]
+) -> list[HandParams]:  # fmt: skip
+    """Close the fingers of absolute-pose hands on one object, once per config (one SDF grid for all)."""
     hand = engine.hand
     ocfg = synth.OptimConfig()
     sdf = synth.object_sdf(trimesh.Trimesh(mesh.vertices, mesh.faces, process=False), ocfg)
@@ -48,29 +51,25 @@ def close_hands(engine: GraspEngine, mesh, params: HandParams, cfg: synth.CloseC
     angles = anatomical_angles(params.hand_pose.float(), hand.joint_frames).reshape(-1, 45)
     x = torch.cat([params.transl.float(), params.global_orient.float(), angles], dim=1)
     with torch.no_grad():
-        x = synth.close_fingers(ev, x, cfg)
-    orient, pose, transl = ev.pose(x)
-    return HandParams(orient, pose, transl)
+        return [HandParams(*ev.pose(synth.close_fingers(ev, x, cfg))) for cfg in cfgs]
 
 
-_CONTEXTS: dict[int, synth.HandContext] = {}
-
-
+@functools.cache
 def _context(hand) -> synth.HandContext:
-    if id(hand) not in _CONTEXTS:
-        _CONTEXTS[id(hand)] = synth.hand_context(hand)
-    return _CONTEXTS[id(hand)]
+    return synth.hand_context(hand)
 
 
 def _generate_rows(engine: GraspEngine, obj: evaluate.EvalObject, cfg: evaluate.EvalConfig):
     out = _BASE_GENERATE_ROWS(engine, obj, cfg)
     by_row = {g.row: g for g in out}
-    for name, source, overrides in VARIANTS:
+    for source in dict.fromkeys(src for _, src, _ in VARIANTS):
         g = by_row[source]
         params = HandParams.from_numpy(g.params["global_orient"], g.params["hand_pose"], g.params["transl"])
-        closed = close_hands(engine, obj.mesh, params, synth.CloseConfig(**overrides))
-        p = {k: np.asarray(v, dtype=np.float32) for k, v in closed.to_numpy().items()}
-        out.append(evaluate.RowGrasps(name, obj.name, engine.hand_vertices(closed).astype(np.float32), p))
+        variants = [(name, synth.CloseConfig(**kw)) for name, src, kw in VARIANTS if src == source]
+        closed = close_hands(engine, obj.mesh, params, [c for _, c in variants])
+        for (name, _), hands in zip(variants, closed):
+            p = {k: np.asarray(v, dtype=np.float32) for k, v in hands.to_numpy().items()}
+            out.append(evaluate.RowGrasps(name, obj.name, engine.hand_vertices(hands).astype(np.float32), p))
     return out
 
 

@@ -24,23 +24,23 @@ from c2g_core.scripts import evaluate
 _BASE_GENERATE_ROWS = evaluate.generate_rows
 
 
-def _hypothesis(engine: GraspEngine, obj, contact: np.ndarray, m: int) -> GraspPrediction:
-    """GraspNet's m-th hypothesis for each map (the engine's own preparation of the object)."""
+def _hypotheses(engine: GraspEngine, obj, contact: np.ndarray) -> list[GraspPrediction]:
+    """GraspNet's hands for each map, one prediction per hypothesis m."""
     net = engine.graspnet
+    m, k = net.cfg.hypotheses, len(contact)
     with torch.no_grad():
-        points = torch.as_tensor(np.array(obj.points, dtype=np.float32))[None].expand(len(contact), -1, -1)
+        points = torch.as_tensor(np.array(obj.points, dtype=np.float32))[None].expand(k, -1, -1)
         every = net.forward_all(points, torch.as_tensor(np.asarray(contact, dtype=np.float32)))
-        pred = take_hands(every, torch.arange(len(contact)) * net.cfg.hypotheses + m)
-    return GraspPrediction(params=pred.params, vertices=pred.vertices.numpy())
+        hands = [take_hands(every, torch.arange(k) * m + i) for i in range(m)]
+    return [GraspPrediction(params=h.params, vertices=h.vertices.numpy()) for h in hands]
 
 
 def _generate_rows(engine: GraspEngine, obj: evaluate.EvalObject, cfg: evaluate.EvalConfig):
     out = _BASE_GENERATE_ROWS(engine, obj, cfg)
     contact = engine.decode_contact(
         obj.mesh, engine.sample_latents(cfg.grasps_per_object, evaluate.object_seed(cfg.seed, obj.name))
-    )
-    for m in range(engine.graspnet.cfg.hypotheses):
-        pred = _hypothesis(engine, obj.mesh, contact, m)
+    )  # the maps of the base rows (same seed)
+    for m, pred in enumerate(_hypotheses(engine, obj.mesh, contact)):
         res = engine.refine(obj.mesh, contact, pred.params, mode="pap", steps=cfg.refine.steps, record=False,
                             cfg=cfg.refine)  # fmt: skip
         p = {k: np.asarray(v, dtype=np.float32) for k, v in res.params.to_numpy().items()}

@@ -170,13 +170,20 @@ class GraspNet(HandConditionedModule):
         better)."""
         m = self.cfg.hypotheses
         with full_precision(points.device):
-            pts, con = points.float().repeat_interleave(m, 0), contact.float().repeat_interleave(m, 0)
-            ids = self.hand.prior_ids if self.cfg.consistency_vertices == "prior" else None
-            cst = contact_consistency_loss(con, pts, pred.vertices.float(), ids,
-                                           reduction=self.cfg.consistency_reduction, fast_search=True)  # fmt: skip
-            ptr = penetration_loss(pts, pred.vertices.float(), self.hand.faces, self.cfg.penetration_form)
+            terms = self._map_terms(points.repeat_interleave(m, 0), contact.repeat_interleave(m, 0), pred.vertices)
         w = self.cfg.weights
-        return (w.consistency * cst + w.penetration * ptr).reshape(-1, m)
+        return (w.consistency * terms["consistency"] + w.penetration * terms["penetration"]).reshape(-1, m)
+
+    def _map_terms(self, points: Tensor, contact: Tensor, hand_verts: Tensor) -> dict[str, Tensor]:
+        """Per-hand penetration and consistency against the input map (need no GT; float32)."""
+        ids = self.hand.prior_ids if self.cfg.consistency_vertices == "prior" else None
+        return {
+            "penetration": penetration_loss(points, hand_verts, self.hand.faces, self.cfg.penetration_form),
+            "consistency": contact_consistency_loss(
+                contact, points, hand_verts, ids, reduction=self.cfg.consistency_reduction,
+                fast_search=True,  # exact: C'' is zero past the noise floor's distance anyway
+            ),
+        }  # fmt: skip
 
     def loss_dict(self, batch: GraspSample) -> dict[str, Tensor]:
         """Per-sample unweighted terms; ``batch.contact`` is the input map C' (GT or reconstructed).
@@ -190,14 +197,7 @@ class GraspNet(HandConditionedModule):
                 terms = hand_reconstruction_terms(self.hand, pred, batch, self.cfg.vertex_form)
             else:
                 terms, pred = self._winner_takes_all(pred, batch)
-            ids = self.hand.prior_ids if self.cfg.consistency_vertices == "prior" else None
-            terms["penetration"] = penetration_loss(
-                batch.points, pred.vertices, self.hand.faces, self.cfg.penetration_form
-            )
-            terms["consistency"] = contact_consistency_loss(
-                batch.contact, batch.points, pred.vertices, ids, reduction=self.cfg.consistency_reduction,
-                fast_search=True,  # exact: C'' is zero past the noise floor's distance anyway
-            )
+            terms.update(self._map_terms(batch.points, batch.contact, pred.vertices))
             terms["joint_limit"] = joint_limit_loss(self.hand, pred.params.hand_pose)
         return terms
 
