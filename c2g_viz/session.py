@@ -89,6 +89,7 @@ class LatestWorker:
         self._job: Callable[[], None] | None = None
         self._busy = False
         self._stop = False
+        self._woken = False
         self._idle = idle
         self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
         self._thread.start()
@@ -97,6 +98,12 @@ class LatestWorker:
         """Queue ``job``, replacing any job not started yet."""
         with self._cv:
             self._job = job
+            self._cv.notify_all()
+
+    def wake(self) -> None:
+        """Restart idle work that had finished (new state to pre-compute) without touching a pending job."""
+        with self._cv:
+            self._woken = True
             self._cv.notify_all()
 
     def wait(self, timeout: float = 60.0) -> bool:
@@ -118,9 +125,13 @@ class LatestWorker:
         while True:
             with self._cv:
                 while self._job is None and not self._stop and (idle_done or self._idle is None):
-                    self._cv.wait()
+                    if self._woken:
+                        idle_done, self._woken = False, False
+                    else:
+                        self._cv.wait()
                 if self._stop:
                     return
+                self._woken = False  # a job or the idle work runs now: either way the wake is answered
                 job, self._job = self._job, None
                 self._busy = job is not None
             try:
@@ -262,7 +273,7 @@ class ClientSession:
                 self._apply_frame(frame)
                 self._show_object_info()
             self._fit_camera()
-        self.worker.submit(lambda: None)  # wake the prefetcher for the new object
+        self.worker.wake()  # pre-compute the new object's slider stops (a pending slider move still runs)
 
     def _load_bundled(self) -> None:
         label = str(self.panel.gui_bundled.value)

@@ -280,6 +280,8 @@ def test_bad_uploads_from_a_browser_never_kill_the_server(browser_viewer, monkey
         with urllib.request.urlopen(f"http://127.0.0.1:{server.get_port()}/", timeout=10) as r:
             assert r.status == 200  # the HTTP side still answers
     wait_for(lambda: session.obj.name == "passwd", timeout=60, what="the uploaded object")
+    with session.lock:  # the upload's frame is on screen once set_object lets go of the lock
+        pass
     assert session.obj.source_path is None
     assert len(app.sessions) == 1 and session.client is not None
     assert session.worker.wait(60)

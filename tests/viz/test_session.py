@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import threading
+import time
 import zipfile
 
 import imageio.v3 as iio
@@ -76,6 +77,36 @@ def test_latest_worker_runs_only_the_newest_job() -> None:
     assert w.wait(10)
     w.stop()
     assert ran == [0, 5]
+
+
+def test_waking_the_idle_work_keeps_a_pending_job() -> None:
+    """A new object wakes the prefetcher; a slider move queued just before must still run (it once was dropped)."""
+    gate, started, ran, idle_runs = threading.Event(), threading.Event(), [], []
+
+    def idle() -> bool:
+        idle_runs.append(len(ran))
+        return False  # nothing left to pre-compute
+
+    w = LatestWorker("test", idle=idle)
+    assert w.wait(5)
+    w.submit(lambda: (started.set(), gate.wait(5), ran.append("load")))
+    assert started.wait(5)
+    w.submit(lambda: ran.append("slider"))
+    w.wake()
+    gate.set()
+    assert w.wait(10)
+    deadline = time.monotonic() + 5
+    while idle_runs[-1:] != [2] and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert ran == ["load", "slider"]
+    assert idle_runs[-1] == 2, idle_runs  # the idle work ran again after both jobs
+    n = len(idle_runs)
+    w.wake()
+    deadline = time.monotonic() + 5
+    while len(idle_runs) == n and time.monotonic() < deadline:
+        time.sleep(0.01)
+    w.stop()
+    assert len(idle_runs) == n + 1  # a wake with nothing pending restarts finished idle work once
 
 
 def test_sample_buttons_draw_new_seeds(session) -> None:
