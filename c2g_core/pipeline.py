@@ -38,6 +38,7 @@ CHECKPOINT_FILES = {"contact": "contact_cvae.safetensors", "grasp": "graspnet.sa
 @dataclasses.dataclass
 class _ObjectCache:
     points: torch.Tensor  # (1, N, 3)
+    normals: torch.Tensor  # (1, N, 3)
     sdf: SdfGrid
     condition: ConditionFeatures
 
@@ -115,7 +116,9 @@ class GraspEngine:
         points = torch.as_tensor(np.array(obj.points, dtype=np.float32))[None]
         with torch.no_grad():
             cond = self.cvae.condition(points)
-        entry = _ObjectCache(points=points, sdf=build_sdf_grid(obj, resolution=self.sdf_resolution), condition=cond)
+        normals = torch.as_tensor(np.array(obj.normals, dtype=np.float32))[None]
+        sdf = build_sdf_grid(obj, resolution=self.sdf_resolution)
+        entry = _ObjectCache(points=points, normals=normals, sdf=sdf, condition=cond)
         self._cache[key] = (obj, entry)
         while len(self._cache) > self._max_cached:
             self._cache.popitem(last=False)
@@ -204,7 +207,8 @@ class GraspEngine:
             # The optimiser works on the hand's own pose parametrisation (PCA/mean handled by the model).
             hp = self.hand.hand_pose_from_full(full.hand_pose)
             res = refine_grasp(self.hand, HandParams(full.global_orient, hp, full.transl), c.points.expand(k, -1, -1),
-                               contact_t, c.sdf, cfg, record=record, on_step=on_step)  # fmt: skip
+                               contact_t, c.sdf, cfg, record=record, on_step=on_step,
+                               normals=c.normals.expand(k, -1, -1))  # fmt: skip
             out = res.params
             absolute = HandParams(out.global_orient, self.hand.full_hand_pose(out.hand_pose), out.transl)
             traj = res.trajectory

@@ -2,11 +2,12 @@
 
     .venv/bin/python tools/compare_refine.py --objects mug duck bunny --grasps-per-object 8 --out out/compare_refine
 
-Each variant is one `c2g eval --rows pap` run with a different ``RefineConfig``; the `Ours w/o PAP` row (no
-refinement) is run once as the baseline. ``--variants`` picks the group: ``reduction`` (the consistency reduction and
-the learning rate) or ``weights`` (the loss weights, the selection thresholds and the step count, each changed alone
-from the defaults). Prints a markdown table and writes ``<out>/compare.json``; each run's ``results.json`` is in
-``<out>/<run>/`` for ``tools/compare_rows.py --against``.
+Each variant is one `c2g eval --rows pap` run (``--rows global`` for a global variant) with a different
+``RefineConfig``; the `Ours w/o PAP` row (no refinement) is run once as the baseline. ``--variants`` picks the group:
+``reduction`` (the consistency reduction and the learning rate), ``weights`` (the loss weights, the selection
+thresholds and the step count, each changed alone from the defaults) or ``grip`` (the grip loss added). Prints a
+markdown table and writes ``<out>/compare.json``; each run's ``results.json`` is in ``<out>/<run>/`` for
+``tools/compare_rows.py --against``.
 """
 
 from __future__ import annotations
@@ -38,7 +39,13 @@ WEIGHT_VARIANTS: dict[str, RefineConfig] = {
     "the official code's selection thresholds": refine_preset("official"),
     "100 steps": RefineConfig(steps=100),
 }
-VARIANT_GROUPS = {"reduction": REDUCTION_VARIANTS, "weights": WEIGHT_VARIANTS}
+# The grip loss (c2g_core.losses.grip) added to the defaults, in PAP and in the global refinement.
+GRIP_VARIANTS: dict[str, RefineConfig] = {
+    "w_grip 0.003": RefineConfig(w_grip=0.003),
+    "w_grip 0.01": RefineConfig(w_grip=0.01),
+    "w_grip 0.1": RefineConfig(w_grip=0.1),
+}
+VARIANT_GROUPS = {"reduction": REDUCTION_VARIANTS, "weights": WEIGHT_VARIANTS, "grip": GRIP_VARIANTS}
 
 
 def main() -> None:
@@ -58,7 +65,8 @@ def main() -> None:
                       progress=False)  # fmt: skip
     runs = {"none (Ours w/o PAP)": dataclasses.replace(base, rows=("wo-pap",), out=args.out / "none")}
     for i, (name, ref) in enumerate(VARIANT_GROUPS[args.variants].items()):
-        runs[name] = dataclasses.replace(base, rows=("pap",), refine=ref, out=args.out / f"variant_{i}")
+        rows = ("global",) if ref.mode == "global" else ("pap",)  # the row sets the mode
+        runs[name] = dataclasses.replace(base, rows=rows, refine=ref, out=args.out / f"variant_{i}")
     table = {}
     for name, cfg in runs.items():
         row = next(iter(run_eval(cfg, engine)["rows"].values()))

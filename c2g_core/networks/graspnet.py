@@ -13,6 +13,7 @@ from c2g_core.geometry.nn import nearest_points
 from c2g_core.hand.model import HandModel
 from c2g_core.losses.anatomy import joint_limit_loss
 from c2g_core.losses.consistency import contact_consistency_loss
+from c2g_core.losses.grip import grip_loss
 from c2g_core.losses.penetration import penetration_loss
 from c2g_core.losses.reconstruction import geodesic_rotation_loss, translation_loss, vertex_loss
 from c2g_core.networks.contact_frame import ContactFrame, contact_frame
@@ -44,6 +45,9 @@ class GraspLossWeights:
     """λ_cst, ||C' - C''||²."""
     joint_limit: float = 0.0
     """Anatomical joint-limit penalty (not in the paper; logged, off by default)."""
+    grip: float = 0.0
+    """Grip loss of the predicted hand's contacts (``c2g_core.losses.grip``; not in the paper; off by default, and
+    then not computed)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -199,6 +203,9 @@ class GraspNet(HandConditionedModule):
                 terms, pred = self._winner_takes_all(pred, batch)
             terms.update(self._map_terms(batch.points, batch.contact, pred.vertices))
             terms["joint_limit"] = joint_limit_loss(self.hand, pred.params.hand_pose)
+            if self.cfg.weights.grip > 0:
+                ids = self.hand.prior_ids if self.cfg.consistency_vertices == "prior" else None
+                terms["grip"] = grip_loss(batch.points, batch.normals, pred.vertices, ids, fast_search=True)
         return terms
 
     def _winner_takes_all(self, pred: HandPrediction, batch: GraspSample) -> tuple[dict[str, Tensor], HandPrediction]:
@@ -218,8 +225,9 @@ class GraspNet(HandConditionedModule):
         return terms, take_hands(pred, torch.arange(len(best), device=best.device) * m + best)
 
     def loss_weights(self) -> dict[str, float]:
-        """Weights of the terms of :meth:`loss_dict`."""
-        return dataclasses.asdict(self.cfg.weights)
+        """Weights of the terms of :meth:`loss_dict` (the grip term only when weighted)."""
+        w = dataclasses.asdict(self.cfg.weights)
+        return w if w["grip"] > 0 else {k: v for k, v in w.items() if k != "grip"}
 
     @torch.no_grad()
     def metrics_dict(self, batch: GraspSample) -> dict[str, Tensor]:

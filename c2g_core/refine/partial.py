@@ -1,8 +1,9 @@
 """Penetration-aware partial (PAP) and global refinement of predicted grasps (paper §3.3).
 
-``refine_grasp`` minimises ``w_cst·L_cst + w_ptr·L_ptr + w_reg·‖θ − θ0‖`` with Adam over the blocks chosen by
-:func:`~c2g_core.refine.selection.select_blocks` (PAP), over all blocks (global), or over none. Frozen blocks keep
-their values exactly: their gradients are masked and their values restored after every step.
+``refine_grasp`` minimises ``w_cst·L_cst + w_ptr·L_ptr + w_reg·‖θ − θ0‖`` (plus ``w_grip·L_grip``, off by default)
+with Adam over the blocks chosen by :func:`~c2g_core.refine.selection.select_blocks` (PAP), over all blocks (global),
+or over none. Frozen blocks keep their values exactly: their gradients are masked and their values restored after
+every step.
 
 Batching: the loss is summed over grasps and Adam is element-wise, so refining a batch gives the same result as
 refining each grasp alone.
@@ -23,6 +24,7 @@ from c2g_core.geometry.sdf import SdfGrid
 from c2g_core.hand.model import HandModel
 from c2g_core.hand.topology import PART_NAMES
 from c2g_core.losses.consistency import contact_consistency_loss
+from c2g_core.losses.grip import grip_loss
 from c2g_core.losses.penetration import penetration_loss
 from c2g_core.refine.selection import (
     NUM_BLOCKS,
@@ -57,6 +59,9 @@ class RefineConfig:
     """Weight of ‖θ − θ0‖, the pull towards GraspNet's pose (L2 norm over the free parameters)."""
     w_hand_sdf: float = 0.0
     """Extra weight on Σ relu(−sdf) of hand vertices inside the object (not in the paper; 0 keeps it out)."""
+    w_grip: float = 0.0
+    """Weight of the grip loss (``c2g_core.losses.grip``: how far the hand's contacts are from balancing; not in the
+    paper; 0 keeps it out). Needs the object normals."""
     penetration_form: Literal["paper", "code"] = "paper"
     """'paper': mean distance over interior points; 'code': sum of squared distances."""
     consistency_reduction: Literal["mean", "sum"] = "mean"
@@ -130,7 +135,7 @@ def part_penetration(
 
 def _loss_terms(
     hand: HandModel, params: list[Tensor], init: list[Tensor], points: Tensor, contact: Tensor, sdf: SdfGrid,
-    cfg: RefineConfig, record: bool,
+    cfg: RefineConfig, record: bool, normals: Tensor | None,
 ) -> tuple[dict[str, Tensor], Tensor]:
     go, hp, tr = params
     verts = hand(go, hp, transl=tr).vertices
@@ -145,12 +150,17 @@ def _loss_terms(
     if cfg.w_hand_sdf > 0 or record:  # not in the paper's loss: computed only when weighted or recorded
         with torch.set_grad_enabled(cfg.w_hand_sdf > 0 and torch.is_grad_enabled()):
             terms["hand_in_object"] = torch.relu(-sdf.query(verts)).sum(1)
+    if cfg.w_grip > 0:
+        assert normals is not None
+        terms["grip"] = grip_loss(points, normals, verts, ids, fast_search=True)
     return terms, verts
 
 
 def _weighted(terms: dict[str, Tensor], cfg: RefineConfig) -> Tensor:
     total = cfg.w_cst * terms["consistency"] + cfg.w_ptr * terms["penetration"] + cfg.w_reg * terms["regulariser"]
-    return total + cfg.w_hand_sdf * terms["hand_in_object"] if cfg.w_hand_sdf > 0 else total
+    if cfg.w_hand_sdf > 0:
+        total = total + cfg.w_hand_sdf * terms["hand_in_object"]
+    return total + cfg.w_grip * terms["grip"] if cfg.w_grip > 0 else total
 
 
 def refine_grasp(
@@ -163,6 +173,7 @@ def refine_grasp(
     *,
     record: bool = False,
     on_step: Callable[[int, HandParams, dict[str, Tensor]], None] | None = None,
+    normals: Float[Tensor, "batch num_points 3"] | None = None,
 ) -> RefineResult:
     """Refine a batch of grasps of one object.
 
@@ -175,10 +186,13 @@ def refine_grasp(
         cfg: weights, steps and the selection rule.
         record: keep the full per-step trajectory.
         on_step: called after every step with (step, params, per-grasp loss terms) — e.g. to animate a viewer.
+        normals: outward unit normals of ``points``; needed only when ``cfg.w_grip`` > 0.
 
     Returns:
         A :class:`RefineResult`; never contains NaN (diverging grasps are reset to their last finite state).
     """
+    if cfg.w_grip > 0 and normals is None:
+        raise ValueError("RefineConfig.w_grip > 0 needs the object normals: pass normals= to refine_grasp")
     init = [params.global_orient.detach().float(), params.hand_pose.detach().float(), params.transl.detach().float()]
     b = init[0].shape[0]
     parts = hand.parts
@@ -217,7 +231,7 @@ def refine_grasp(
             rec_losses.setdefault(name, []).append(value.detach().numpy().copy())
         rec_losses.setdefault("total", []).append(_weighted(terms, cfg).detach().numpy().copy())
 
-    terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record)
+    terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record, normals)
     _record(terms, verts)
     for step in range(steps):
         assert opt is not None
@@ -241,7 +255,7 @@ def refine_grasp(
             for p, good in zip(free, last_good):
                 p.copy_(torch.where(diverged[:, None], good, p))
                 good.copy_(p)
-        terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record)
+        terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record, normals)
         _record(terms, verts)
         if on_step is not None:
             on_step(step + 1, HandParams(*(free[i].detach() for i in (0, 1, 2))), {k: v.detach() for k, v in

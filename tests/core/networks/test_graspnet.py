@@ -56,6 +56,21 @@ def test_graspnet_loss_dict_backward():
     assert set(net.eval().metrics_dict(batch)) >= {"vertex_err_cm", "touch_rate", "penetration_cm"}
 
 
+def test_grip_term_only_when_weighted():
+    hand = cached_default_hand()
+    base = GRASP_MODELS["smoke"]
+    batch = _batch(hand, 3, 64)
+    batch = batch._replace(points=batch.points * 0 + hand.v_template.mean(0) + 0.01 * torch.nn.functional.normalize(
+        batch.normals, dim=-1), normals=torch.nn.functional.normalize(batch.normals, dim=-1))  # points near the hand
+    assert "grip" not in GraspNet(base, hand).loss_dict(batch)
+    net = GraspNet(dataclasses.replace(base, weights=dataclasses.replace(base.weights, grip=0.5)), hand)
+    terms = net.loss_dict(batch)
+    assert set(terms) == set(net.loss_weights()) and "grip" in terms
+    assert terms["grip"].shape == (3,) and bool(((terms["grip"] >= 0) & (terms["grip"] <= 1)).all())
+    terms["grip"].sum().backward()
+    assert net.transl_head.weight.grad is not None and float(net.transl_head.weight.grad.abs().sum()) > 0
+
+
 def _multi(hypotheses: int, relax: float = 0.05) -> GraspNet:
     cfg = dataclasses.replace(GRASP_MODELS["smoke"], hypotheses=hypotheses, wta_relax=relax)
     torch.manual_seed(0)

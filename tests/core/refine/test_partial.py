@@ -10,6 +10,7 @@ import torch
 from c2g_core.geometry import build_sdf_grid, compute_contact_map, load_object
 from c2g_core.hand import default_hand
 from c2g_core.hand.topology import INDEX, finger_pose_slice
+from c2g_core.losses.grip import grip_loss
 from c2g_core.refine import RefineConfig, part_penetration, refine_grasp
 from c2g_core.structs import HandParams
 
@@ -97,3 +98,22 @@ def test_consistency_reduction_scales_the_recorded_term(scene) -> None:
     s, m = runs["sum"].losses["consistency"][0, 0], runs["mean"].losses["consistency"][0, 0]
     assert s > 1.0
     assert m == pytest.approx(s / points.shape[1], rel=1e-5)
+
+
+def test_grip_term_needs_normals_and_balances_the_contacts(scene) -> None:
+    """One fingertip on the ball pushes one way; with the grip loss the refinement spreads the contacts."""
+    hand, sdf, points, params, contact = scene
+    normals = torch.nn.functional.normalize(points, dim=-1)  # the ball is centred at the origin
+    with pytest.raises(ValueError, match="normals"):
+        refine_grasp(hand, params, points, contact, sdf, RefineConfig(w_grip=1.0, steps=1))
+    runs = {w: refine_grasp(hand, params, points, contact, sdf, RefineConfig(mode="global", steps=40, w_grip=w),
+                            record=True, normals=normals) for w in (0.0, 1.0)}  # fmt: skip
+
+    def grip(res) -> float:
+        verts = hand(res.params.global_orient, res.params.hand_pose, transl=res.params.transl).vertices
+        return float(grip_loss(points, normals, verts, hand.prior_ids)[0])
+
+    assert "grip" not in runs[0.0].trajectory.losses  # computed only when weighted
+    recorded = runs[1.0].trajectory.losses["grip"][:, 0]
+    assert recorded[-1] < recorded[0]
+    assert grip(runs[1.0]) < grip(runs[0.0]) - 0.05
