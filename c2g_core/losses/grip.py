@@ -12,8 +12,9 @@ cancel, 1 when they all push one way (a hand on one side of the object, or no co
 hand score 1, not 0). Its gradient moves hand vertices towards object points whose normals oppose the current
 resultant, and away from the others.
 
-Measured on the shipped pipeline's test hands (``tools/grip_separation.py``): E separates hands that stay put in
-the simulation (SD ≤ 2 cm) from hands that slip with an AUC of 0.88–0.92.
+On the shipped pipeline's test hands E separates hands that stay put in the simulation (SD ≤ 2 cm) from hands that
+slip with an AUC of 0.88–0.91 (``tools/grip_separation.py docs/results/test``); minimising it in the refinement
+did not raise GSR on val (README, "Refinement settings").
 """
 
 from __future__ import annotations
