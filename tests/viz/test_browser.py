@@ -100,8 +100,11 @@ def test_alpha_slider_changes_the_contact_colours(viewer) -> None:
     before = canvas_shot(page)
     set_number(page, session.panel.gui_alpha, 1)
     wait_for(lambda: session.panel.gui_alpha.value == 1.0, what="the slider event")
+    # viser runs the slider's callback on its thread pool after it stores the value, so the worker may not have the
+    # job yet: wait for the colours themselves.
+    wait_for(lambda: not np.array_equal(np.array(session.nodes.contact_points.colors), before_colors), timeout=60,
+             what="the new contact colours")  # fmt: skip
     assert session.worker.wait(60)
-    assert not np.array_equal(np.array(session.nodes.contact_points.colors), before_colors)
     time.sleep(1.5)
     after = canvas_shot(page)
     changed = (np.abs(after.astype(int) - before.astype(int)).max(-1) > 40).sum()
