@@ -5,7 +5,13 @@
 Reads ``DIR/results.json`` and ``DIR/poses.npz`` of a `c2g eval` run, re-poses every evaluated hand on the same
 object points (the run's objects, seed and point count), computes its grip loss (prior vertices, as in the
 refinement) and prints, per row, the median loss of hands that stay put (SD ≤ 2 cm) and of hands that slip, and the
-AUC: the chance that a hand that stays put has the lower loss than one that slips (0.5: no separation).
+AUC: the chance that a hand that stays put has the lower loss than one that slips (0.5: no separation), and the
+correlation of the loss with the penetration volume.
+
+Then a ranking table: per object and row, keep the best k of the K evaluated hands, ranked by penetration volume
+under the GSR bound first and the grip loss second, by the volume alone, or by the grip loss alone, and print the GSR
+of the kept hands. Both scores need no simulation, so such a ranking could run at inference (sample more hands than
+asked for, keep the best); here the volume is read from the run's records.
 """
 
 from __future__ import annotations
@@ -22,6 +28,13 @@ from c2g_core.losses.grip import grip_loss
 from c2g_core.scripts.evaluate import EvalConfig, resolve_objects
 
 SLIP_CM = 2.0
+VOL_BOUND_CM3 = 5.0  # the GSR's volume bound
+
+
+def kept_success(groups: list[np.ndarray], success: np.ndarray, keys: tuple[np.ndarray, ...], k: int) -> float:
+    """GSR (%) of the best ``k`` hands of each group (index arrays), sorted by ``keys`` (the first key first)."""
+    kept = [success[idx[np.lexsort(tuple(key[idx] for key in reversed(keys)))[:k]]] for idx in groups]
+    return 100.0 * float(np.mean(np.concatenate(kept)))
 
 
 def auc(lower: np.ndarray, higher: np.ndarray) -> float:
@@ -43,12 +56,12 @@ def main() -> None:
     cfg = EvalConfig(objects=tuple(c["objects"]), grasps_per_object=c["grasps_per_object"], seed=c["seed"],
                      num_points=c["num_points"], limit_objects=c["limit_objects"], progress=False)  # fmt: skip
     objects = {o.name: o.mesh for o in resolve_objects(cfg)}
-    sd = {(g["row"], g["object"], g["index"]): g["sd_cm"] for g in res["grasps"]}
+    records = {(g["row"], g["object"], g["index"]): g for g in res["grasps"]}
     hand = default_hand()
     rows, names = [str(r) for r in poses["row"]], [str(o) for o in poses["object"]]
-    table = {}
+    table, ranking = {}, {}
     for row in dict.fromkeys(rows):
-        losses, slipped = [], []
+        losses, slipped, vol, success, groups = [], [], [], [], []
         for obj_name in dict.fromkeys(n for r, n in zip(rows, names) if r == row):
             idx = [i for i, (r, n) in enumerate(zip(rows, names)) if r == row and n == obj_name]
             mesh = objects[obj_name]
@@ -59,21 +72,39 @@ def main() -> None:
                 go, hp, tr = (torch.tensor(poses[key][idx]) for key in ("global_orient", "hand_pose", "transl"))
                 verts = hand(go, hand.hand_pose_from_full(hp), transl=tr).vertices.float()
                 losses += grip_loss(points, normals, verts, hand.prior_ids, fast_search=True).tolist()
-            slipped += [sd[(row, obj_name, int(poses["index"][i]))] > SLIP_CM for i in idx]
-        e, s = np.array(losses), np.array(slipped)
+            recs = [records[(row, obj_name, int(poses["index"][i]))] for i in idx]
+            groups.append(np.arange(len(slipped), len(slipped) + k))
+            slipped += [r["sd_cm"] > SLIP_CM for r in recs]
+            vol += [r["vol_cm3"] for r in recs]
+            success += [bool(r["success"]) for r in recs]
+        e, s, v, ok = np.array(losses), np.array(slipped), np.array(vol), np.array(success)
+        most = max(len(g) for g in groups)
+        ranking[row] = {
+            k: {"volume then grip": kept_success(groups, ok, (v >= VOL_BOUND_CM3, e), k),
+                "volume": kept_success(groups, ok, (v,), k),
+                "grip": kept_success(groups, ok, (e,), k)}
+            for k in sorted({most, max(1, most // 2), max(1, most // 4), 1}, reverse=True)
+        }  # fmt: skip
         if s.all() or not s.any():
             continue
         table[row] = {"held": int((~s).sum()), "slipped": int(s.sum()), "median_held": float(np.median(e[~s])),
-                      "median_slipped": float(np.median(e[s])), "auc": auc(e[~s], e[s])}  # fmt: skip
-    print(f"| row ({args.run}) | held | slipped | grip loss, held (median) | slipped (median) | AUC |")
-    print("|---|---:|---:|---:|---:|---:|")
+                      "median_slipped": float(np.median(e[s])), "auc": auc(e[~s], e[s]),
+                      "corr_volume": float(np.corrcoef(e, v)[0, 1])}  # fmt: skip
+    print(f"| row ({args.run}) | held | slipped | grip loss, held (median) | slipped (median) | AUC | corr. with Vol |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
     for row, t in table.items():
         print(
             f"| {row} | {t['held']} | {t['slipped']} | {t['median_held']:.2f} | {t['median_slipped']:.2f} | "
-            f"{t['auc']:.2f} |"
+            f"{t['auc']:.2f} | {t['corr_volume']:+.2f} |"
         )
+    print(f"\n| row: GSR (%) of the best k per object, ranked by | k | volume < {VOL_BOUND_CM3:g} cm³, then grip | "
+          "volume | grip |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|")
+    for row, by_k in ranking.items():
+        for k, r in by_k.items():
+            print(f"| {row} | {k} | {r['volume then grip']:.1f} | {r['volume']:.1f} | {r['grip']:.1f} |")
     if args.out is not None:
-        args.out.write_text(json.dumps(table, indent=1))
+        args.out.write_text(json.dumps({"separation": table, "ranking": ranking}, indent=1))
 
 
 if __name__ == "__main__":

@@ -13,8 +13,9 @@ hand score 1, not 0). Its gradient moves hand vertices towards object points who
 resultant, and away from the others.
 
 On the shipped pipeline's test hands E separates hands that stay put in the simulation (SD ≤ 2 cm) from hands that
-slip with an AUC of 0.88–0.91 (``tools/grip_separation.py docs/results/test``); minimising it in the refinement
-did not raise GSR on val (README, "Refinement settings").
+slip with an AUC of 0.88–0.91 (0.78–0.79 on val; ``tools/grip_separation.py``). Minimising it in the refinement
+did not raise GSR on val, but ranking hands by penetration volume and then by it did (README, "Refinement
+settings").
 """
 
 from __future__ import annotations
