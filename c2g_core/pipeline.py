@@ -221,15 +221,20 @@ class GraspEngine:
     # ------------------------------------------------------------------ everything
     def synthesize(
         self, obj: ObjectMesh, k: int, seed: int = 0, mode: Literal["pap", "global", "none"] = "pap",
-        steps: int = 200, cfg: RefineConfig | None = None, on_step=None,
+        steps: int = 200, cfg: RefineConfig | None = None, on_step=None, candidates: int = 1,
     ) -> GraspResult:  # fmt: skip
         """Sample ``k`` contact maps, predict a hand for each and refine them; numpy in, numpy out.
 
-        ``on_step(step, params, terms)`` is called after every refinement step (e.g. for a progress bar).
+        With ``candidates`` = M > 1, M·k hands are made and the best k kept, best first, ranked without simulation
+        by :func:`c2g_core.refine.ranking.rank_grasps` (penetration volume under 5 cm³, then the grip loss). M = 1
+        is the paper's pipeline. ``on_step(step, params, terms)`` is called after every refinement step (e.g. for a
+        progress bar).
         """
+        if candidates < 1:
+            raise ValueError(f"candidates must be >= 1, got {candidates}")
         timings: dict[str, float] = {}
         t = time.perf_counter()
-        z = self.sample_latents(k, seed)
+        z = self.sample_latents(k * candidates, seed)
         contact = self.decode_contact(obj, z)
         timings["contact_s"] = time.perf_counter() - t
         t = time.perf_counter()
@@ -240,11 +245,20 @@ class GraspEngine:
         timings["refine_s"] = time.perf_counter() - t
         verts = self.hand_vertices(res.params)
         p = res.params.to_numpy()
+        blocks, diverged = res.active_blocks.numpy(), res.diverged.numpy()
+        if candidates > 1:
+            from c2g_core.refine.ranking import rank_grasps, score_grasps  # noqa: PLC0415 - imports the metrics
+
+            t = time.perf_counter()
+            keep = rank_grasps(score_grasps(self.hand, obj, verts))[:k]
+            verts, z, contact, blocks, diverged = verts[keep], z[keep], contact[keep], blocks[keep], diverged[keep]
+            p = {name: v[keep] for name, v in p.items()}
+            timings["rank_s"] = time.perf_counter() - t
         result = GraspResult(
             hand_verts=verts.astype(np.float32), hand_faces=self.hand.faces.numpy().astype(np.int64),
             global_orient=p["global_orient"], hand_pose=p["hand_pose"], transl=p["transl"],
             contact=contact.astype(np.float32), points=np.asarray(obj.points, dtype=np.float32), latents=z,
-            refined_blocks=res.active_blocks.numpy(), diverged=res.diverged.numpy(), timings_s=timings,
+            refined_blocks=blocks, diverged=diverged, timings_s=timings,
         )  # fmt: skip
         assert result.hand_verts.shape == (k, self.hand.num_verts, 3)
         assert result.contact.shape == (k, len(obj.points))

@@ -53,7 +53,10 @@ PAPER_TABLE2: dict[str, dict[str, float | None]] = {
 }
 """The paper's Table 2 (self comparison on the ContactPose test set)."""
 
-ROW_ORDER = ("Param2Mesh", "Ours w/o PAP", "Ours global opt", "Ours", "Ours w/o PAP (GT)", "Ours (GT)", "GT")
+ROW_ORDER = ("Param2Mesh", "Ours w/o PAP", "Ours global opt", "Ours", "Ours, ranked", "Ours w/o PAP (GT)", "Ours (GT)",
+             "GT")
+OPTIONAL_ROWS = ("Ours, ranked",)
+"""Rows outside the paper: in the table only when they were run."""
 
 _HEADER = ("| Methods | Source | Dep (cm) ↓ | Vol (cm³) ↓ | SD Mean (cm) ↓ | SD Var (cm) ↓ | CR (%) ↑ | Div (cm) ↑ "
            "| GSR (%) ↑ | Vol filled (cm³) | grasps |")  # fmt: skip
@@ -103,7 +106,9 @@ def write_table(path: Path, results: dict) -> None:
         "",
         f"Objects: {n_obj} from `{' '.join(cfg['objects'])}` ({n_gt} with GT grasps); K = {cfg['grasps_per_object']} "
         f"grasps per object and row; seed {cfg['seed']}; {cfg['num_points']} points; weights: {meta['checkpoint']}; "
-        f"hand: {meta['hand']}. Refinement: {_refine_summary(cfg)}.",
+        f"hand: {meta['hand']}. Refinement: {_refine_summary(cfg)}."
+        + (f" Ours, ranked (not in the paper): the best K of {cfg.get('candidates')}·K PAP hands per object, by "
+           "penetration volume under 5 cm³ first and grip loss second." if "Ours, ranked" in rows else ""),
         "",
         f"Metrics as the peer code computes them: depth = max over hand vertices inside the object of the distance "
         f"to its surface; Vol = object shell voxels ({cfg['penetration']['pitch'] * 100:g} cm) inside the closed hand "
@@ -121,6 +126,8 @@ def write_table(path: Path, results: dict) -> None:
     ]
     for name in ROW_ORDER:
         ours = rows.get(name)
+        if ours is None and name in OPTIONAL_ROWS:
+            continue
         extra = ["–", "–"] if ours is None else [_fmt(ours.get("vol_filled_cm3")), str(ours["num_grasps"])]
         lines.append(f"| {name} | c2g, this run | " + " | ".join(_cells(ours) + extra) + " |")
         cp = PAPER_TABLE2.get(name) or PAPER_TABLE1["ContactPose"].get(name)

@@ -59,13 +59,16 @@ DEFAULT_GRASPS_ROOT = ASSETS / "data" / "grasps"
 DEFAULT_CATALOG = ASSETS / "data" / "objects.json"
 SPLITS = ("train", "val", "test")
 
-RowKey = Literal["param2mesh", "wo-pap", "global", "pap", "gt", "wo-pap-gt", "pap-gt"]
+RowKey = Literal["param2mesh", "wo-pap", "global", "pap", "pap-ranked", "gt", "wo-pap-gt", "pap-gt"]
 ROW_NAMES: dict[str, str] = {
     "param2mesh": "Param2Mesh", "wo-pap": "Ours w/o PAP", "global": "Ours global opt", "pap": "Ours",
-    "wo-pap-gt": "Ours w/o PAP (GT)", "pap-gt": "Ours (GT)", "gt": "GT",
+    "pap-ranked": "Ours, ranked", "wo-pap-gt": "Ours w/o PAP (GT)", "pap-gt": "Ours (GT)", "gt": "GT",
 }  # fmt: skip
-"""Row key → the paper's name, in the paper's order."""
+"""Row key → the paper's name, in the paper's order ("Ours, ranked" is not in the paper)."""
 ALL_ROWS: tuple[RowKey, ...] = ("param2mesh", "wo-pap", "global", "pap", "wo-pap-gt", "pap-gt", "gt")
+"""The paper's rows (the default)."""
+EXTRA_ROWS: tuple[RowKey, ...] = ("pap-ranked",)
+"""Rows outside the paper, run only when asked for."""
 METRIC_KEYS = ("dep_cm", "vol_cm3", "sd_mean_cm", "sd_std_cm", "cr_pct", "div_cm", "gsr_pct")
 
 
@@ -91,7 +94,11 @@ class EvalConfig:
     limit_objects: int | None = None
     """Evaluate only the first N objects."""
     rows: tuple[RowKey, ...] = ALL_ROWS
-    """Rows to run (GT rows only on objects with GT grasps; param2mesh only with its weights)."""
+    """Rows to run (GT rows only on objects with GT grasps; param2mesh only with its weights). ``pap-ranked`` (not in
+    the paper, not run by default): ``candidates`` PAP hands per kept hand, the best K kept (``c2g generate
+    --candidates``)."""
+    candidates: int = 4
+    """Hands made per kept hand in the ``pap-ranked`` row."""
     refine: RefineConfig = RefineConfig()
     """Refinement of the PAP and global rows (Adam steps, lr, loss weights, selection); each row sets the mode."""
     num_points: int = 2048
@@ -233,6 +240,10 @@ def generate_rows(engine: GraspEngine, obj: EvalObject, cfg: EvalConfig) -> list
 
     if "param2mesh" in rows and engine.param2mesh is not None:
         emit("param2mesh", engine.predict_param2mesh(obj.mesh, k, seed).params)
+    if "pap-ranked" in rows:
+        res = engine.synthesize(obj.mesh, k, seed=seed, mode="pap", steps=cfg.refine.steps, cfg=cfg.refine,
+                                candidates=cfg.candidates)  # fmt: skip
+        emit("pap-ranked", HandParams.from_numpy(res.global_orient, res.hand_pose, res.transl))
     if rows & {"wo-pap", "global", "pap"}:
         contact = engine.decode_contact(obj.mesh, engine.sample_latents(k, seed))
         pred = engine.predict_grasp(obj.mesh, contact)

@@ -28,6 +28,10 @@ class GenerateConfig:
     """Object mesh (.obj .ply .stl .off .glb) or the bare name of a bundled object."""
     num_grasps: int = 8
     """Number of grasps K (one per sampled contact map)."""
+    candidates: int = 1
+    """Hands made per grasp kept (M). With M > 1, M·K hands are made and the best K kept, ranked without simulation
+    by penetration volume under 5 cm³ and then by the grip loss (not in the paper; best 1 of 8 raised val GSR from
+    25.8 to 56.7 %, README "Refinement settings"). 1: the paper's pipeline."""
     seed: int = 0
     """Seed of the latent samples; the same seed gives the same grasps."""
     refine: Literal["pap", "global", "none"] = "pap"
@@ -110,7 +114,7 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
             bar.set_postfix(penetration_mm=f"{1e3 * float(terms['penetration'].mean()):.2f}", refresh=False)
 
         result = engine.synthesize(obj, cfg.num_grasps, seed=cfg.seed, mode=cfg.refine, steps=cfg.steps,
-                                   on_step=on_step)  # fmt: skip
+                                   on_step=on_step, candidates=cfg.candidates)  # fmt: skip
     offset = np.asarray(obj.T_file_obj, dtype=np.float64)[:3, 3]
     arrays = _to_file_frame(result, offset)
     file_mesh = trimesh.Trimesh(obj.vertices + offset, obj.faces, process=False)
@@ -135,7 +139,7 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
         per_grasp[k]["diverged"] = bool(result.diverged[k]) if result.diverged is not None else False
     summary = {
         "object": obj.name, "source_path": obj.source_path, "units": cfg.units, "num_grasps": cfg.num_grasps,
-        "seed": cfg.seed, "refine": cfg.refine, "steps": cfg.steps, "hand": hand.name,
+        "seed": cfg.seed, "candidates": cfg.candidates, "refine": cfg.refine, "steps": cfg.steps, "hand": hand.name,
         "timings_s": {"load_s": t_load, **result.timings_s, "total_s": time.perf_counter() - t0},
         "grasps": per_grasp,
     }  # fmt: skip

@@ -60,3 +60,18 @@ def test_synthesize_matches_the_npz_layout(engine: GraspEngine, mug) -> None:
     again = engine.hand_vertices(HandParams.from_numpy(res.global_orient, res.hand_pose, res.transl))
     np.testing.assert_allclose(again, res.hand_verts, atol=1e-5)
     assert set(res.timings_s) == {"contact_s", "graspnet_s", "refine_s"}
+
+
+def test_candidates_keep_the_best_ranked_hands(engine: GraspEngine, mug) -> None:
+    """M·k hands are made from the same latents as k = M·k; the k kept are the best of them by the ranking."""
+    from c2g_core.refine.ranking import rank_grasps, score_grasps
+
+    every = engine.synthesize(mug, k=6, seed=3, mode="pap", steps=3)
+    kept = engine.synthesize(mug, k=2, seed=3, mode="pap", steps=3, candidates=3)
+    order = rank_grasps(score_grasps(engine.hand, mug, every.hand_verts))
+    np.testing.assert_allclose(kept.hand_verts, every.hand_verts[order[:2]], atol=1e-5)
+    np.testing.assert_array_equal(kept.latents, every.latents[order[:2]])
+    np.testing.assert_allclose(kept.contact, every.contact[order[:2]], atol=1e-6)
+    assert kept.refined_blocks.shape == (2, 7) and kept.diverged.shape == (2,) and "rank_s" in kept.timings_s
+    with pytest.raises(ValueError, match="candidates"):
+        engine.synthesize(mug, k=2, candidates=0)

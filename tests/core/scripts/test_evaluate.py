@@ -23,6 +23,7 @@ from c2g_core.scripts.eval_report import PAPER_TABLE1, PAPER_TABLE2, embed_2d
 from c2g_core.scripts.evaluate import (
     ALL_ROWS,
     DEFAULT_CATALOG,
+    EXTRA_ROWS,
     METRIC_KEYS,
     ROW_NAMES,
     EvalConfig,
@@ -90,7 +91,8 @@ def test_outputs_and_schema(setup) -> None:
         assert (cfg.out / name).is_file() and (cfg.out / name).stat().st_size > 0
     on_disk = json.loads((cfg.out / "results.json").read_text())
     assert set(on_disk) >= {"rows", "grasps", "config"}
-    assert set(on_disk["rows"]) == set(ROW_NAMES.values())  # every row: the mug has GT, Param2Mesh weights exist
+    paper_rows = {ROW_NAMES[k] for k in ALL_ROWS}
+    assert set(on_disk["rows"]) == paper_rows  # every paper row: the mug has GT, Param2Mesh weights exist
     for name, row in on_disk["rows"].items():
         assert set(METRIC_KEYS) <= set(row)
         assert all(np.isfinite(row[k]) for k in METRIC_KEYS)
@@ -129,8 +131,9 @@ def test_gt_rows_use_the_gt_hands(setup) -> None:
 def test_table_lists_rows_and_paper_numbers(setup) -> None:
     _, cfg, _ = setup
     text = (cfg.out / "table.md").read_text()
-    for name in ROW_NAMES.values():
-        assert f"| {name} | c2g, this run |" in text
+    for key in ALL_ROWS:
+        assert f"| {ROW_NAMES[key]} | c2g, this run |" in text
+    assert "Ours, ranked" not in text  # a row outside the paper appears only when it was run
     assert "paper, ContactPose (Tab. 2)" in text and "paper, ObMan (Tab. 1)" in text
     for values in [*PAPER_TABLE2.values(), *PAPER_TABLE1["ObMan"].values(), *PAPER_TABLE1["ContactPose"].values()]:
         assert f"{values['gsr_pct']:.2f}" in text if values["gsr_pct"] is not None else True
@@ -153,7 +156,27 @@ def test_rows_subset_and_files_source(setup, tmp_path) -> None:
     sub = dataclasses.replace(cfg, objects=("sphere",), rows=("wo-pap", "gt"), out=tmp_path / "sub")
     res = run_eval(sub)
     assert set(res["rows"]) == {"Ours w/o PAP"}  # no GT grasps for a bare file
-    assert set(ALL_ROWS) == set(ROW_NAMES)
+    assert set(ALL_ROWS) | set(EXTRA_ROWS) == set(ROW_NAMES) and not set(ALL_ROWS) & set(EXTRA_ROWS)
+
+
+def test_ranked_row_keeps_the_best_of_the_candidates(setup, tmp_path) -> None:
+    """``pap-ranked`` evaluates the hands ``GraspEngine.synthesize(..., candidates=M)`` keeps, K per object."""
+    from c2g_core.pipeline import GraspEngine
+    from c2g_core.scripts.evaluate import object_seed
+
+    _, cfg, _ = setup
+    ranked = dataclasses.replace(cfg, rows=("pap-ranked",), candidates=3, out=tmp_path / "ranked")
+    res = run_eval(ranked)
+    assert set(res["rows"]) == {"Ours, ranked"} and res["rows"]["Ours, ranked"]["num_grasps"] == 4
+    assert "| Ours, ranked | c2g, this run |" in (ranked.out / "table.md").read_text()
+    engine = GraspEngine.from_pretrained(cfg.checkpoint)
+    engine.sdf_resolution = cfg.sdf_resolution
+    mug = next(o for o in resolve_objects(cfg) if o.name == "mug")
+    want = engine.synthesize(mug.mesh, 2, seed=object_seed(cfg.seed, "mug"), mode="pap", steps=3, cfg=cfg.refine,
+                             candidates=3)  # fmt: skip
+    poses = np.load(ranked.out / "poses.npz")
+    got = poses["transl"][(poses["row"] == "Ours, ranked") & (poses["object"] == "mug")]
+    np.testing.assert_allclose(got, want.transl, atol=1e-6)
 
 
 def test_embedding_falls_back_for_tiny_sets() -> None:

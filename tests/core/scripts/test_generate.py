@@ -36,7 +36,7 @@ def test_generate_writes_aligned_outputs(tmp_path) -> None:
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "c2g_core.scripts.main", "generate", "--object", "mug", "--num-grasps", "3",
            "--seed", "4", "--refine", "pap", "--steps", "5", "--num-points", "256", "--checkpoint", str(ckpt),
-           "--out", str(out)]  # fmt: skip
+           "--candidates", "2", "--out", str(out)]  # fmt: skip
     subprocess.run(cmd, check=True)
     z = np.load(out / "grasps.npz", allow_pickle=False)
     hand = default_hand()
@@ -60,6 +60,6 @@ def test_generate_writes_aligned_outputs(tmp_path) -> None:
     scene = trimesh.load(out / "scene.glb")
     assert len(scene.geometry) == 4
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["num_grasps"] == 3 and len(summary["grasps"]) == 3
-    assert {"contact_s", "graspnet_s", "refine_s", "total_s"} <= set(summary["timings_s"])
+    assert summary["num_grasps"] == 3 and len(summary["grasps"]) == 3 and summary["candidates"] == 2
+    assert {"contact_s", "graspnet_s", "refine_s", "rank_s", "total_s"} <= set(summary["timings_s"])  # 6 made, 3 kept
     assert {"vol_cm3", "depth_cm", "in_contact"} <= set(summary["grasps"][0])
