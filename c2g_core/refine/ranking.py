@@ -4,9 +4,9 @@ A grasp passes the evaluation when its penetration volume is under 5 cm³ and th
 simulation. Neither the volume alone nor the grip loss alone (``c2g_core.losses.grip``) predicts that well: hands
 that penetrate deeply often balance their contacts, and hands pushed out of the object often slip. Ranked by the
 volume bound first and the grip loss second, the best of several refined hands hold far more often (README,
-"Refinement settings": keeping the best of 8 PAP hands per object gives 56.7 % GSR on val against 25.8 % for all 8,
-measured by ``tools/grip_separation.py``). :meth:`c2g_core.pipeline.GraspEngine.synthesize` uses it when asked for
-more candidates than grasps.
+"Refinement settings": keeping the best 8 of 32 PAP hands per object gives 52.5 % GSR on val against 25.8 % for
+8 unranked ones). :meth:`c2g_core.pipeline.GraspEngine.synthesize` uses it when asked for more candidates than
+grasps.
 """
 
 from __future__ import annotations
