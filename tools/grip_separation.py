@@ -25,15 +25,14 @@ import torch
 
 from c2g_core.hand import default_hand
 from c2g_core.losses.grip import grip_loss
+from c2g_core.metrics.success import MAX_SD_CM, MAX_VOL_CM3
+from c2g_core.refine.ranking import GraspScores, rank_grasps
 from c2g_core.scripts.evaluate import EvalConfig, resolve_objects
 
-SLIP_CM = 2.0
-VOL_BOUND_CM3 = 5.0  # the GSR's volume bound
 
-
-def kept_success(groups: list[np.ndarray], success: np.ndarray, keys: tuple[np.ndarray, ...], k: int) -> float:
-    """GSR (%) of the best ``k`` hands of each group (index arrays), sorted by ``keys`` (the first key first)."""
-    kept = [success[idx[np.lexsort(tuple(key[idx] for key in reversed(keys)))[:k]]] for idx in groups]
+def kept_success(groups: list[np.ndarray], success: np.ndarray, order, k: int) -> float:
+    """GSR (%) of the best ``k`` hands of each group (index arrays); ``order(idx)`` ranks a group, best first."""
+    kept = [success[idx[order(idx)[:k]]] for idx in groups]
     return 100.0 * float(np.mean(np.concatenate(kept)))
 
 
@@ -74,15 +73,16 @@ def main() -> None:
                 losses += grip_loss(points, normals, verts, hand.prior_ids, fast_search=True).tolist()
             recs = [records[(row, obj_name, int(poses["index"][i]))] for i in idx]
             groups.append(np.arange(len(slipped), len(slipped) + k))
-            slipped += [r["sd_cm"] > SLIP_CM for r in recs]
+            slipped += [r["sd_cm"] > MAX_SD_CM for r in recs]
             vol += [r["vol_cm3"] for r in recs]
             success += [bool(r["success"]) for r in recs]
         e, s, v, ok = np.array(losses), np.array(slipped), np.array(vol), np.array(success)
         most = max(len(g) for g in groups)
+        ranked = lambda i, v=v, e=e: rank_grasps(GraspScores(v[i], e[i]))  # noqa: E731
         ranking[row] = {
-            k: {"volume then grip": kept_success(groups, ok, (v >= VOL_BOUND_CM3, e), k),
-                "volume": kept_success(groups, ok, (v,), k),
-                "grip": kept_success(groups, ok, (e,), k)}
+            k: {"volume then grip": kept_success(groups, ok, ranked, k),
+                "volume": kept_success(groups, ok, lambda i, v=v: np.argsort(v[i], kind="stable"), k),
+                "grip": kept_success(groups, ok, lambda i, e=e: np.argsort(e[i], kind="stable"), k)}
             for k in sorted({most, max(1, most // 2), max(1, most // 4), 1}, reverse=True)
         }  # fmt: skip
         if s.all() or not s.any():
@@ -97,7 +97,7 @@ def main() -> None:
             f"| {row} | {t['held']} | {t['slipped']} | {t['median_held']:.2f} | {t['median_slipped']:.2f} | "
             f"{t['auc']:.2f} | {t['corr_volume']:+.2f} |"
         )
-    print(f"\n| row: GSR (%) of the best k per object, ranked by | k | volume < {VOL_BOUND_CM3:g} cm³, then grip | "
+    print(f"\n| row: GSR (%) of the best k per object, ranked by | k | volume < {MAX_VOL_CM3:g} cm³, then grip | "
           "volume | grip |")  # fmt: skip
     print("|---|---:|---:|---:|---:|")
     for row, by_k in ranking.items():

@@ -90,3 +90,19 @@ def contact_cutoff(floor: float = NOISE_FLOOR) -> float:
     Padded by 2 µm so that float32 rounding near the threshold cannot keep a value the cut-off drops.
     """
     return math.atanh(1.0 - floor) / 100.0 + 2e-6
+
+
+def hand_contact_map(
+    points: Float[Tensor, "batch num_points 3"],
+    hand_verts: Float[Tensor, "batch num_verts 3"],
+    vert_ids: Int[Tensor, " num_selected"] | None = None,
+    noise_floor: float = NOISE_FLOOR,
+    fast_search: bool = False,
+) -> Float[Tensor, "batch num_points"]:
+    """The map C'' a hand induces: :func:`compute_contact_map` (float32) with values ``<= noise_floor`` zeroed.
+
+    ``fast_search`` stops the nearest-vertex search at :func:`contact_cutoff` (same value and gradient, several
+    times faster when much of the object is far from the hand).
+    """
+    cutoff = contact_cutoff(noise_floor) if fast_search else None
+    return remove_noise(compute_contact_map(points.float(), hand_verts.float(), vert_ids, cutoff_m=cutoff), noise_floor)

@@ -7,7 +7,7 @@ from typing import Literal
 from jaxtyping import Float, Int
 from torch import Tensor
 
-from c2g_core.geometry.contact import NOISE_FLOOR, compute_contact_map, contact_cutoff, remove_noise
+from c2g_core.geometry.contact import NOISE_FLOOR, hand_contact_map
 
 
 def contact_consistency_loss(
@@ -37,7 +37,6 @@ def contact_consistency_loss(
     Returns:
         Per-sample loss.
     """
-    cutoff = contact_cutoff(noise_floor) if fast_search else None
-    c2 = remove_noise(compute_contact_map(points.float(), hand_verts.float(), vert_ids, cutoff_m=cutoff), noise_floor)
+    c2 = hand_contact_map(points, hand_verts, vert_ids, noise_floor, fast_search)
     sq = (contact.float() - c2) ** 2
     return sq.sum(-1) if reduction == "sum" else sq.mean(-1)

@@ -23,7 +23,7 @@ from __future__ import annotations
 from jaxtyping import Float, Int
 from torch import Tensor
 
-from c2g_core.geometry.contact import NOISE_FLOOR, compute_contact_map, contact_cutoff, remove_noise
+from c2g_core.geometry.contact import NOISE_FLOOR, hand_contact_map
 
 EMPTY_CONTACT = 1.0
 """ε of the loss, in contact-value units (one fully touching point)."""
@@ -51,8 +51,7 @@ def grip_loss(
     Returns:
         Per-sample loss.
     """
-    cutoff = contact_cutoff(noise_floor) if fast_search else None
-    w = remove_noise(compute_contact_map(points.float(), hand_verts.float(), vert_ids, cutoff_m=cutoff), noise_floor)
+    w = hand_contact_map(points, hand_verts, vert_ids, noise_floor, fast_search)
     force = (w[..., None] * normals.float()).sum(-2)  # (B, 3)
     eps2 = EMPTY_CONTACT**2
     return (force.square().sum(-1) + eps2) / (w.sum(-1).square() + eps2)

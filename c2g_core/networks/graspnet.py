@@ -178,9 +178,14 @@ class GraspNet(HandConditionedModule):
         w = self.cfg.weights
         return (w.consistency * terms["consistency"] + w.penetration * terms["penetration"]).reshape(-1, m)
 
+    @property
+    def _contact_ids(self) -> Tensor | None:
+        """The hand vertices C'' is measured to (the prior vertices, or None for all)."""
+        return self.hand.prior_ids if self.cfg.consistency_vertices == "prior" else None
+
     def _map_terms(self, points: Tensor, contact: Tensor, hand_verts: Tensor) -> dict[str, Tensor]:
         """Per-hand penetration and consistency against the input map (need no GT; float32)."""
-        ids = self.hand.prior_ids if self.cfg.consistency_vertices == "prior" else None
+        ids = self._contact_ids
         return {
             "penetration": penetration_loss(points, hand_verts, self.hand.faces, self.cfg.penetration_form),
             "consistency": contact_consistency_loss(
@@ -204,8 +209,8 @@ class GraspNet(HandConditionedModule):
             terms.update(self._map_terms(batch.points, batch.contact, pred.vertices))
             terms["joint_limit"] = joint_limit_loss(self.hand, pred.params.hand_pose)
             if self.cfg.weights.grip > 0:
-                ids = self.hand.prior_ids if self.cfg.consistency_vertices == "prior" else None
-                terms["grip"] = grip_loss(batch.points, batch.normals, pred.vertices, ids, fast_search=True)
+                terms["grip"] = grip_loss(batch.points, batch.normals, pred.vertices, self._contact_ids,
+                                          fast_search=True)  # fmt: skip
         return terms
 
     def _winner_takes_all(self, pred: HandPrediction, batch: GraspSample) -> tuple[dict[str, Tensor], HandPrediction]:

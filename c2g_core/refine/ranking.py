@@ -22,13 +22,14 @@ from c2g_core.geometry.objects import ObjectMesh
 from c2g_core.hand.model import HandModel
 from c2g_core.losses.grip import grip_loss
 from c2g_core.metrics.penetration import PenetrationConfig, measure_penetration
+from c2g_core.metrics.success import MAX_VOL_CM3
 
 
 @dataclasses.dataclass(frozen=True)
 class RankConfig:
     """How made grasps are ranked."""
 
-    vol_bound_cm3: float = 5.0
+    vol_bound_cm3: float = MAX_VOL_CM3
     """Hands whose penetration volume is at or over this rank after every hand under it (the GSR's bound)."""
     penetration: PenetrationConfig = PenetrationConfig()
     """Volume metric settings (the evaluation's)."""

@@ -107,8 +107,8 @@ def write_table(path: Path, results: dict) -> None:
         f"Objects: {n_obj} from `{' '.join(cfg['objects'])}` ({n_gt} with GT grasps); K = {cfg['grasps_per_object']} "
         f"grasps per object and row; seed {cfg['seed']}; {cfg['num_points']} points; weights: {meta['checkpoint']}; "
         f"hand: {meta['hand']}. Refinement: {_refine_summary(cfg)}."
-        + (f" Ours, ranked (not in the paper): the best K of {cfg.get('candidates')}·K PAP hands per object, by "
-           "penetration volume under 5 cm³ first and grip loss second." if "Ours, ranked" in rows else ""),
+        + (f" {OPTIONAL_ROWS[0]} (not in the paper): the best K of {cfg.get('candidates')}·K PAP hands per object, by "
+           "penetration volume under 5 cm³ first and grip loss second." if OPTIONAL_ROWS[0] in rows else ""),
         "",
         f"Metrics as the peer code computes them: depth = max over hand vertices inside the object of the distance "
         f"to its surface; Vol = object shell voxels ({cfg['penetration']['pitch'] * 100:g} cm) inside the closed hand "
