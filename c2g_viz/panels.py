@@ -1,4 +1,4 @@
-"""GUI builders: the five folders of the page and the handles they return (labels are the on-screen text)."""
+"""GUI builders: the six folders of the page and the handles they return (labels are the on-screen text)."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from c2g_viz.uploads import UPLOAD_TYPES
 
 MODES: dict[str, str] = {"PAP": "pap", "global": "global", "none": "none"}
 """'Mode' dropdown label -> refinement mode of ``GraspEngine.refine``."""
+CHECK_HINT = "*Check grasp measures the shown hand (the refined one at this iteration when it is shown).*"
 _PART_STROKES = ("#7f7f7f", "#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd")
 _LOSS_STROKES = ("#111111", "#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2")
 
@@ -55,6 +56,8 @@ class ControlPanel:
     gui_parts_text: viser.GuiMarkdownHandle
     gui_loss_plot: viser.GuiUplotHandle
     gui_part_plot: viser.GuiUplotHandle
+    gui_check: viser.GuiButtonHandle
+    gui_check_text: viser.GuiMarkdownHandle
     gui_gif_frames: viser.GuiNumberHandle
     gui_export_gif: viser.GuiButtonHandle
     gui_export_grasp: viser.GuiButtonHandle
@@ -80,7 +83,7 @@ def make_loss_plot(gui: viser.GuiApi, names: tuple[str, ...]) -> viser.GuiUplotH
 
 
 def make_control_panel(gui: viser.GuiApi, d: PanelDefaults) -> ControlPanel:
-    """Build the folders "Object", "Contact latent", "Grasp", "Refinement" and "Export"."""
+    """Build the folders "Object", "Contact latent", "Grasp", "Refinement", "Check" and "Export"."""
     with gui.add_folder("Object"):
         options = d.bundled_objects if d.object_name in d.bundled_objects else (d.object_name, *d.bundled_objects)
         gui_bundled = gui.add_dropdown("Bundled object", options=options, initial_value=d.object_name)
@@ -112,6 +115,10 @@ def make_control_panel(gui: viser.GuiApi, d: PanelDefaults) -> ControlPanel:
         gui_parts_text = gui.add_markdown("*Run refinement to see which parts PAP selects.*")
         gui_loss_plot = make_loss_plot(gui, ("total",))
         gui_part_plot = _empty_plot(gui, "Penetrating vertices per part", PART_NAMES, _PART_STROKES, log=False)
+    with gui.add_folder("Check"):
+        gui_check = gui.add_button("Check grasp", icon=viser.Icon.HAND_GRAB,
+                                   hint="Penetration, contact and the paper's pybullet simulation of the shown hand")
+        gui_check_text = gui.add_markdown(CHECK_HINT)
     with gui.add_folder("Export"):
         gui_gif_frames = gui.add_number("GIF frames", initial_value=d.gif_frames, min=2, max=120, step=1)
         gui_export_gif = gui.add_button("Export GIF", icon=viser.Icon.MOVIE, hint="The A → B interpolation")

@@ -21,11 +21,12 @@ import viser
 
 from c2g_core.geometry import ObjectMesh, load_object
 from c2g_core.hand.topology import FINGER_PARTS, PART_NAMES
+from c2g_core.metrics import check_grasps
 from c2g_core.pipeline import GraspEngine
 from c2g_core.structs import HandParams
 from c2g_viz import export, scene
 from c2g_viz.colors import REFINED_HAND_RGB, STATE_RGB, part_states
-from c2g_viz.panels import ControlPanel, PanelDefaults, make_control_panel, make_loss_plot
+from c2g_viz.panels import CHECK_HINT, ControlPanel, PanelDefaults, make_control_panel, make_loss_plot
 from c2g_viz.render import Backend
 from c2g_viz.uploads import UploadError, load_uploaded_object
 
@@ -175,12 +176,14 @@ class ClientSession:
         self.object_label = defaults.object_name
         self.sources = dict(sources or {})  # dropdown label -> path or bundled name
         self.last_export: tuple[str, bytes] | None = None
+        self.last_check: tuple[tuple, str] | None = None  # (which hand, its check text)
         self.seed_a, self.seed_b = defaults.seed_a, defaults.seed_b
         self.z_a = engine.sample_latents(1, self.seed_a)[0]
         self.z_b = engine.sample_latents(1, self.seed_b)[0]
         self.cache: dict[tuple[str, int], GraspFrame] = {}
         self.generation = 0  # bumped whenever the contact map changes
         self.refinement: RefinementView | None = None
+        self.refinements = 0  # bumped whenever a refinement is installed
         self.iteration = 0
         self.part_faces = scene.split_faces_by_part(engine.hand.faces.numpy(), engine.hand.parts.numpy())
         self.panel: ControlPanel = make_control_panel(target.gui, defaults)
@@ -244,6 +247,7 @@ class ClientSession:
         p.gui_play.on_click(lambda _: self.toggle_play())
         p.gui_export_gif.on_click(lambda _: self._button_task(p.gui_export_gif, self.export_gif))
         p.gui_export_grasp.on_click(lambda _: self._button_task(p.gui_export_grasp, self.export_grasp))
+        p.gui_check.on_click(lambda _: self._button_task(p.gui_check, self.check_grasp))
 
     # ------------------------------------------------------------------ object
     def _fit_camera(self) -> None:
@@ -381,6 +385,7 @@ class ClientSession:
                 self.nodes.refined_hand.set_visible(bool(p.gui_show_refined.value) and self.refinement is not None)
                 self.nodes.raw_hand.set_opacity(opacity)
                 self.nodes.refined_hand.set_opacity(opacity)
+                self._refresh_check()
 
     # ------------------------------------------------------------------ refinement
     def run_refinement(self) -> None:
@@ -410,6 +415,7 @@ class ClientSession:
                 self.notify("Refinement discarded", "the contact map changed while it ran; run it again")
                 return
             self.refinement = view
+            self.refinements += 1
             p = self.panel
             with self.atomic():
                 p.gui_iteration.max = max(1, view.num_steps)
@@ -468,6 +474,7 @@ class ClientSession:
                 else:
                     self.nodes.refined_hand.set_colors([REFINED_HAND_RGB] * len(PART_NAMES))
                 self.panel.gui_parts_text.content = self._parts_text(view, t, states)
+                self._refresh_check()
 
     @staticmethod
     def _parts_text(view: RefinementView, t: int, states: list[str]) -> str:
@@ -521,18 +528,50 @@ class ClientSession:
         self.target.send_file_download(name, data, save_immediately=True)
         self.notify("Export GIF", f"{name} ({len(data) // 1024} KB, {backend})")
 
+    def _shown_hand(self) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, Any]]:
+        """Vertices, parameters and a description of the shown hand: the refined one at the current iteration when
+        it is shown, else GraspNet's. Call under the lock."""
+        view, t = self.refinement, self.iteration
+        if view is not None and bool(self.panel.gui_show_refined.value):
+            info: dict[str, Any] = {"stage": "refined", "mode": view.mode, "iteration": t}
+            return view.vertices[t], {k: v[t] for k, v in view.params.items()}, info
+        return self.frame.vertices, self.frame.params, {"stage": "graspnet"}
+
+    def _shown_key(self) -> tuple:
+        _, _, info = self._shown_hand()
+        return (self.generation, self.refinements if self.refinement is not None else -1, *info.values())
+
+    def _refresh_check(self) -> None:
+        """Keep the check's text only while it describes the shown hand. Call under the lock."""
+        text = self.last_check[1] if self.last_check and self.last_check[0] == self._shown_key() else CHECK_HINT
+        if self.panel.gui_check_text.content != text:
+            self.panel.gui_check_text.content = text
+
+    def check_grasp(self) -> None:
+        """Measure the shown hand as the evaluation does: penetration, contact, simulation, the paper's verdict."""
+        with self.lock:
+            obj = self.obj
+            verts, _, info = self._shown_hand()
+            key = self._shown_key()
+        note = self.notify("Check grasp", "simulating in pybullet", loading=True)
+        try:
+            checks = check_grasps(obj, verts[None], self.engine.hand.faces.numpy())
+        finally:
+            if note is not None:
+                note.remove()
+        which = ("GraspNet hand" if info["stage"] == "graspnet"
+                 else f"refined hand ({info['mode']}, iteration {info['iteration']})")  # fmt: skip
+        text = f"**{which}**  \n{checks.describe(0)}  \n*Holds: Vol < 5 cm³ and SD < 2 cm (the paper's rule).*"
+        with self.lock:
+            self.last_check = (key, text)
+            self._refresh_check()
+        self.notify("Check grasp", checks.describe(0))
+
     def export_grasp(self) -> None:
         """Send the shown grasp (refined at the current iteration if shown, else GraspNet's) as a zip."""
         with self.lock:
-            obj, frame, view, t = self.obj, self.frame, self.refinement, self.iteration
-            use_refined = view is not None and bool(self.panel.gui_show_refined.value)
-            if use_refined:
-                assert view is not None
-                verts = view.vertices[t]
-                params = {k: v[t] for k, v in view.params.items()}
-                info = {"stage": "refined", "mode": view.mode, "iteration": t}
-            else:
-                verts, params, info = frame.vertices, frame.params, {"stage": "graspnet"}
+            obj, frame = self.obj, self.frame
+            verts, params, info = self._shown_hand()
             info |= {"seed_a": self.seed_a, "seed_b": self.seed_b, "alpha": float(self.panel.gui_alpha.value),
                      "interpolation": str(self.panel.gui_interp.value)}  # fmt: skip
             z = self.engine.interpolate(self.z_a, self.z_b, np.array([info["alpha"]]), info["interpolation"])

@@ -25,7 +25,7 @@ def main() -> None:
     ap.add_argument("--split", default="test")
     ap.add_argument("--root", type=Path, default=Path("assets/data/grasps"))
     args = ap.parse_args()
-    grasps = load_split_grasps(args.root, args.split)
+    grasps = load_split_grasps(args.root, args.split, min_grasps=1)  # every kept grasp
     rows = defaultdict(list)
     for i, obj in enumerate(grasps["object_id"]):
         rows[str(obj)].append(i)

@@ -78,7 +78,7 @@ def main() -> None:
     args = ap.parse_args()
     hand = default_hand()
     recipes = {r.object_id: r for rs in read_catalog("assets/data/objects.json").values() for r in rs}
-    g = load_split_grasps(Path(args.root), args.split)
+    g = load_split_grasps(Path(args.root), args.split, min_grasps=1)  # every kept grasp
     rng = np.random.default_rng(args.seed)
     pick = rng.choice(len(g["object_id"]), size=min(args.num, len(g["object_id"])), replace=False)
     items = []

@@ -39,7 +39,8 @@ from c2g_core.structs import GraspSample
 from .catalog import DEFAULT_CATALOG_PATH, read_catalog
 from .formats import DatasetFormatError, DatasetNotFoundError, atomic_save_npy, atomic_save_npz
 from .grasp_export import points_seed
-from .grasp_store import list_shards
+from .grasp_store import grasp_set_mask, list_shards
+from .grasp_store import min_grasps_per_object as split_min_grasps
 from .objects import ObjectRecipe, make_object_mesh
 
 logger = logging.getLogger(__name__)
@@ -133,6 +134,8 @@ class C2GSynthDataset(torch.utils.data.Dataset):
         seed: Surface-sampling seed (equal seeds give equal points).
         cache_dir: Where points and contact maps are cached (default ``~/.cache/c2g/dataset``).
         transform: Optional ``GraspSample -> GraspSample`` applied to each item (e.g. augmentation).
+        min_grasps_per_object: Leave out objects with fewer grasps (default: the split's grasp-set rule,
+            :func:`~c2g_core.data.grasp_store.min_grasps_per_object`, 20 for val and test; 1 keeps every grasp).
 
     Raises:
         DatasetNotFoundError: The split folder is missing or holds no shard (the message says how to make it).
@@ -150,6 +153,7 @@ class C2GSynthDataset(torch.utils.data.Dataset):
         seed: int = 0,
         cache_dir: str | Path | None = None,
         transform: Callable[[GraspSample], GraspSample] | None = None,
+        min_grasps_per_object: int | None = None,
     ) -> None:
         self.split = split
         self.split_dir = Path(root) / split
@@ -171,9 +175,18 @@ class C2GSynthDataset(torch.utils.data.Dataset):
         for split_recipes in read_catalog(catalog).values():
             recipes.update({r.object_id: r for r in split_recipes})
         self._recipes = recipes
+        read = [(path, *_read_shard(path)) for path in shard_paths]
+        min_grasps = split_min_grasps(split) if min_grasps_per_object is None else int(min_grasps_per_object)
+        all_ids = np.concatenate([data["object_id"].astype(str) for _, data, _ in read])
+        in_set = set(all_ids[grasp_set_mask(all_ids, min_grasps)[0]].tolist())
+        if not in_set:
+            raise DatasetNotFoundError(
+                f"C2G-Synth split '{split}' under {self.split_dir.parent}: no object has {min_grasps} or more grasps "
+                f"(the split's grasp-set rule); pass min_grasps_per_object=1 to use every grasp"
+            )
+        self.min_grasps_per_object = min_grasps
         self._shards: list[_Shard] = []
-        for path in shard_paths:
-            data, models = _read_shard(path)
+        for path, data, models in read:
             if models and models != [self.hand.name]:
                 raise ValueError(
                     f"{path}: the grasps were made for the hand model(s) {models}, but the dataset poses "
@@ -183,6 +196,9 @@ class C2GSynthDataset(torch.utils.data.Dataset):
             unknown = sorted(set(ids) - set(recipes))
             if unknown:
                 raise DatasetFormatError(f"{path}: objects {unknown[:5]} are not in the catalog {catalog}")
+            keep = np.isin(ids, list(in_set))
+            data = {k: v[keep] for k, v in data.items() if np.ndim(v) > 0 and len(v) == len(keep)}
+            ids = ids[keep]
             k = ids.shape[0]
             scale = data.get("object_scale", np.ones(k)).astype(np.float32)
             go, hp, tr = (data[n].astype(np.float32) for n in ("global_orient", "hand_pose", "transl"))
@@ -204,6 +220,11 @@ class C2GSynthDataset(torch.utils.data.Dataset):
     @property
     def shard_paths(self) -> list[Path]:
         return [s.path for s in self._shards]
+
+    @property
+    def object_ids(self) -> np.ndarray:
+        """(len,) object id of every item, in item order."""
+        return np.concatenate([s.object_id for s in self._shards])
 
     # ------------------------------------------------------------------ cached pieces
     def _object_cache_path(self, object_id: str, scale: float) -> Path:

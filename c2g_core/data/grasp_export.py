@@ -47,10 +47,14 @@ def pose_hands(hand: HandModel, cols: dict[str, np.ndarray], idx: np.ndarray) ->
 
 def export_split(
     hand: HandModel, root: Path, split: str, out: Path, limit: int | None = None,
-    num_points: int = 2048, catalog: Path = DEFAULT_CATALOG_PATH,
+    num_points: int = 2048, catalog: Path = DEFAULT_CATALOG_PATH, min_grasps: int | None = None,
 ) -> list[Path]:
-    """Export the first ``limit`` objects (that have grasps) of a split; returns the written object folders."""
-    cols = gs.load_split_grasps(root, split)
+    """Export the first ``limit`` objects of a split's grasp set; returns the written object folders.
+
+    ``min_grasps`` leaves out objects with fewer grasps (default: the split's rule,
+    :func:`~c2g_core.data.grasp_store.min_grasps_per_object`; 1 exports every object that has a grasp).
+    """
+    cols = gs.load_split_grasps(root, split, min_grasps)
     recipes = {r.object_id: r for r in read_catalog(catalog)[split]}
     ids = list(dict.fromkeys(str(x) for x in cols["object_id"]))
     if limit is not None:

@@ -10,7 +10,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from c2g_core.data.catalog import read_catalog
-from c2g_core.data.grasp_store import concat_columns, list_shards, parse_shard_name, read_npz
+from c2g_core.data.grasp_store import concat_columns, list_shards, min_grasps_per_object, parse_shard_name, read_npz
 
 
 def summarize_columns(cols: Mapping[str, np.ndarray]) -> dict:
@@ -73,12 +73,24 @@ def approach_summary(object_ids: np.ndarray, sides: np.ndarray, min_grasps: int 
     }
 
 
-def coverage(cols: Mapping[str, np.ndarray] | None, object_ids: Sequence[str], bars: Sequence[int] = (10, 20)) -> dict:
-    """How many of a split's catalog objects have at least ``bar`` grasps, for each bar (the dataset's size bars)."""
+def coverage(
+    cols: Mapping[str, np.ndarray] | None, object_ids: Sequence[str], bars: Sequence[int] = (10, 20),
+    min_grasps: int = 1,
+) -> dict:
+    """How many of a split's catalog objects have at least ``bar`` grasps, for each bar (the dataset's size bars),
+    and the split's grasp set: the objects with at least ``min_grasps`` grasps, and those left out with their counts.
+    """
     counts = Counter(cols["object_id"].tolist()) if cols is not None else Counter()
+    kept = [o for o in object_ids if counts.get(o, 0) >= min_grasps]
     return {
         "catalog_objects": len(object_ids),
         "objects_with_at_least": {str(b): sum(counts.get(o, 0) >= b for o in object_ids) for b in bars},
+        "grasp_set": {
+            "min_grasps": int(min_grasps),
+            "objects": len(kept),
+            "grasps": int(sum(counts[o] for o in kept)),
+            "left_out": {o: int(counts.get(o, 0)) for o in object_ids if counts.get(o, 0) < min_grasps},
+        },
     }
 
 
@@ -88,7 +100,8 @@ def summarize_split(
     """Finished shards of a split (all seed passes) plus the objects already checkpointed in shards being made.
 
     ``passes`` maps each seed to ``{"done": finished shards, "total": shards of that pass}``. With a ``catalog``
-    the summary also counts the split's objects that reach the size bars (:func:`coverage`); with the hand's rest
+    the summary also counts the split's objects that reach the size bars and its grasp set (:func:`coverage`; every
+    other figure covers all stored grasps); with the hand's rest
     palm normal ``palmar_rest`` it summarises the approach directions (:func:`approach_summary`).
     """
     shards = list_shards(root, split)
@@ -107,7 +120,8 @@ def summarize_split(
         "per_shard": {p.name: int(len(c["object_id"])) for p, c in zip(shards, parts)},
         **(summarize_columns(cols) if cols is not None else {"grasps": 0, "objects": 0}),
         "in_progress_objects": partial_objects,
-        **(coverage(cols, [r.object_id for r in read_catalog(catalog).get(split, [])]) if catalog is not None else {}),
+        **(coverage(cols, [r.object_id for r in read_catalog(catalog).get(split, [])],
+                    min_grasps=min_grasps_per_object(split)) if catalog is not None else {}),
         **(approach_summary(cols["object_id"], approach_sides(cols["global_orient"], palmar_rest))
            if palmar_rest is not None and cols is not None else {}),
     }  # fmt: skip

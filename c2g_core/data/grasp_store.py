@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import io
 import json
+import logging
 import os
 import re
 import zipfile
@@ -150,7 +151,47 @@ def list_shards(root: Path, split: str) -> list[Path]:
     return [p for _, p in sorted(keyed, key=lambda kp: (kp[0][2], kp[0][1], kp[0][0]))]
 
 
-def load_split_grasps(root: Path, split: str) -> dict[str, np.ndarray]:
-    """All grasps of a split (every final shard, in :func:`list_shards` order) as one column dict."""
-    shards = [read_npz(p) for p in list_shards(root, split)]
-    return concat_columns(shards)
+HELD_OUT_MIN_GRASPS = 20
+"""Grasps a val or test object needs to be in its split's grasp set.
+
+This is ObMan's rule made explicit: ObMan holds only the objects GraspIt found grasps for. The objects of the
+catalog's val and test lists that the planner cannot grasp often enough stay in the catalog (``c2g eval`` still
+scores generated grasps on every one of them) but give no GT grasps (dataset card, "Counts")."""
+
+
+def min_grasps_per_object(split: str) -> int:
+    """Grasps an object of ``split`` needs to be in the split's grasp set: 20 for val and test, 1 otherwise."""
+    return HELD_OUT_MIN_GRASPS if split in ("val", "test") else 1
+
+
+def grasp_set_mask(object_ids: np.ndarray, min_grasps: int) -> tuple[np.ndarray, dict[str, int]]:
+    """Rows whose object has at least ``min_grasps`` rows, and the left-out objects with their grasp counts."""
+    ids = np.asarray(object_ids).astype(str)
+    names, inverse, counts = np.unique(ids, return_inverse=True, return_counts=True)
+    keep = counts[inverse] >= int(min_grasps)
+    return keep, {str(n): int(c) for n, c in zip(names, counts) if c < min_grasps}
+
+
+def select_rows(cols: Mapping[str, np.ndarray], mask: np.ndarray) -> dict[str, np.ndarray]:
+    """The rows ``mask`` of every per-grasp column (0-d entries such as ``meta_json`` are dropped)."""
+    return {k: np.asarray(v)[mask] for k, v in cols.items() if np.ndim(v) > 0}
+
+
+def load_split_grasps(root: Path, split: str, min_grasps: int | None = None) -> dict[str, np.ndarray]:
+    """The grasp set of a split (every final shard, in :func:`list_shards` order) as one column dict.
+
+    Args:
+        root: Folder that holds ``<split>/shard_*.npz``.
+        split: Split name.
+        min_grasps: Leave out objects with fewer grasps (default :func:`min_grasps_per_object`; 1 keeps all).
+    """
+    cols = concat_columns([read_npz(p) for p in list_shards(root, split)])
+    keep, left_out = grasp_set_mask(cols["object_id"], min_grasps_per_object(split) if min_grasps is None
+                                    else min_grasps)  # fmt: skip
+    if left_out:
+        logging.getLogger(__name__).info(
+            "%s/%s: %d objects with fewer than %d grasps are not in the grasp set (%s); a minimum of 1 keeps them",
+            root, split, len(left_out), min_grasps or min_grasps_per_object(split),
+            ", ".join(f"{k} {v}" for k, v in left_out.items()),
+        )
+    return select_rows(cols, keep)

@@ -3,6 +3,8 @@
 Nothing here imports pybullet at import time; ``simulation`` imports it inside its functions.
 """
 
+from c2g_core.metrics.check import GraspChecks as GraspChecks
+from c2g_core.metrics.check import check_grasps as check_grasps
 from c2g_core.metrics.contact import CONTACT_THRESHOLD_M as CONTACT_THRESHOLD_M
 from c2g_core.metrics.contact import contact_rate as contact_rate
 from c2g_core.metrics.contact import grasps_in_contact as grasps_in_contact

@@ -39,8 +39,9 @@ from c2g_core.train.trainer import Trainer
 
 log = logging.getLogger(__name__)
 
-ItemName = Literal["hand_layer", "slider_step", "generate", "pap_batched", "penetration", "training"]
-ALL_ITEMS: tuple[ItemName, ...] = ("hand_layer", "slider_step", "generate", "pap_batched", "penetration", "training")
+ItemName = Literal["hand_layer", "slider_step", "generate", "pap_batched", "penetration", "check_grasp", "training"]
+ALL_ITEMS: tuple[ItemName, ...] = ("hand_layer", "slider_step", "generate", "pap_batched", "penetration", "check_grasp",
+                                   "training")  # fmt: skip
 VIEWER_BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_viewer.py"
 PARENTS = [-1, 0, 1, 2, 0, 4, 5, 0, 7, 8, 0, 10, 11, 0, 13, 14]
 
@@ -297,6 +298,22 @@ def bench_penetration(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict
     }  # fmt: skip
 
 
+def bench_check_grasp(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
+    """The viewer's "Check grasp" on one GraspNet hand: penetration, contact and the simulation; the first call with
+    an empty V-HACD cache (a new object), then with the decomposition cached (every later check of the object)."""
+    import tempfile  # noqa: PLC0415
+
+    from c2g_core.metrics import SimConfig, check_grasps  # noqa: PLC0415
+
+    hand = engine.predict_grasp(obj, engine.decode_contact(obj, engine.sample_latents(1, seed=3))).vertices
+    faces = engine.hand.faces.numpy()
+    with tempfile.TemporaryDirectory() as cache:
+        sim = SimConfig(cache_dir=cache)
+        cold = time_calls(lambda: check_grasps(obj, hand, faces, sim=sim), 1, warmup=0)
+        warm = time_calls(lambda: check_grasps(obj, hand, faces, sim=sim), 1 if cfg.quick else cfg.repeats, 0)
+    return {"cold_vhacd": _stats(cold), "cached_vhacd": _stats(warm), "target": "none (reported in the README)"}
+
+
 def _train_batch(obj: Any, batch: int, num_points: int) -> Any:
 
     hand = default_hand()
@@ -345,7 +362,8 @@ def bench_training(cfg: BenchConfig, obj: Any, **_: Any) -> dict:
 
 ITEMS: dict[str, Callable[..., dict]] = {
     "hand_layer": bench_hand_layer, "slider_step": bench_slider_step, "generate": bench_generate,
-    "pap_batched": bench_pap_batched, "penetration": bench_penetration, "training": bench_training,
+    "pap_batched": bench_pap_batched, "penetration": bench_penetration, "check_grasp": bench_check_grasp,
+    "training": bench_training,
 }  # fmt: skip
 
 
@@ -394,7 +412,8 @@ def run_bench(cfg: BenchConfig) -> dict:
 
 def main(cfg: Annotated[BenchConfig, tyro.conf.arg(name="")]) -> None:
     """Run the speed benchmarks (hand layer vs smplx, slider step, generate K = 1…64, PAP batched vs serial,
-    penetration vs trimesh, training throughput) and write DIR/bench.json; prints a table of medians and ratios."""
+    penetration vs trimesh, the viewer's grasp check, training throughput) and write DIR/bench.json; prints a table
+    of medians and ratios."""
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     report = run_bench(cfg)
     log.info("%s", "\n".join(summary_lines(report)))

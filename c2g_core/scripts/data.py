@@ -67,6 +67,9 @@ class ExportCommand:
     """Output folder; one sub-folder per object."""
     root: Path = Path("assets/data/grasps")
     """Root of the grasp shards."""
+    min_grasps_per_object: int | None = None
+    """Export only objects with at least this many grasps (default: the split's grasp set, 20 for val and test,
+    1 for train; 1 exports every object that has a grasp)."""
     num_points: int = 2048
     """Object surface points per object (seeded) for the contact maps."""
     catalog: Path = DEFAULT_CATALOG_PATH
@@ -92,7 +95,8 @@ class StatsCommand:
     root: Path = Path("assets/data/grasps")
     """Root of the grasp shards."""
     catalog: Path = DEFAULT_CATALOG_PATH
-    """Object catalog, for the objects of each split that reach 10 and 20 grasps."""
+    """Object catalog, for the objects of each split that reach 10 and 20 grasps and the split's grasp set (the
+    objects with ≥ 20 grasps in val and test; `c2g data export`, the datasets and the GT rows of `c2g eval` use it)."""
     json: Path | None = None
     """Also write the full summary (per-shard counts, metric means/medians/p95, grasp types) to this file."""
 
@@ -131,7 +135,8 @@ def main(cfg: Annotated[DataCommand, tyro.conf.arg(name="")]) -> None:
         from c2g_core.data.grasp_export import export_split  # noqa: PLC0415
         from c2g_core.hand import default_hand  # noqa: PLC0415
 
-        folders = export_split(default_hand(), cfg.root, cfg.split, cfg.out, cfg.limit, cfg.num_points, cfg.catalog)
+        folders = export_split(default_hand(), cfg.root, cfg.split, cfg.out, cfg.limit, cfg.num_points, cfg.catalog,
+                               cfg.min_grasps_per_object)
         log.info("exported %d objects to %s", len(folders), cfg.out)
     elif isinstance(cfg, StatsCommand):
         print_stats(cfg)
@@ -171,6 +176,10 @@ def print_stats(cfg: StatsCommand) -> None:
         if r.get("catalog_objects"):
             bars = ", ".join(f"≥ {b}: {n}" for b, n in r["objects_with_at_least"].items())
             line += f"; of its {r['catalog_objects']} objects {bars}"
+            gset = r["grasp_set"]
+            if gset["min_grasps"] > 1:
+                line += (f"; grasp set (≥ {gset['min_grasps']} each) {gset['grasps']} grasps on {gset['objects']} "
+                         f"objects, left out: " + ", ".join(f"{k} {v}" for k, v in gset["left_out"].items()))
         if r["in_progress_objects"]:
             line += f"; {len(r['in_progress_objects'])} objects of unfinished shards done"
         print(line)

@@ -109,6 +109,9 @@ class EvalConfig:
     """Units of mesh files given by path."""
     grasps_root: Path = DEFAULT_GRASPS_ROOT
     """Root of the C2G-Synth grasp shards (<root>/<split>/shard_*.npz), for a split's GT grasps."""
+    min_gt_grasps: int | None = None
+    """GT rows use the split's grasp set: objects with at least this many GT grasps (default 20 for val and test,
+    1 for train; 1 uses every GT grasp). The generated rows score every object of the split."""
     catalog: Path = DEFAULT_CATALOG
     """The C2G-Synth object catalog, for a split's objects."""
     tsne_objects: int = 4
@@ -166,7 +169,8 @@ def _split_objects(cfg: EvalConfig, split: str) -> list[EvalObject]:
     recipes = read_catalog(cfg.catalog)[split]
     if cfg.limit_objects is not None:
         recipes = recipes[: cfg.limit_objects]
-    cols = gs.load_split_grasps(cfg.grasps_root, split) if gs.list_shards(cfg.grasps_root, split) else None
+    cols = gs.load_split_grasps(cfg.grasps_root, split, cfg.min_gt_grasps) if gs.list_shards(cfg.grasps_root, split) \
+        else None  # fmt: skip
     if cols is None:
         log.warning("no grasp shards under %s/%s: GT rows are skipped", cfg.grasps_root, split)
     out = []

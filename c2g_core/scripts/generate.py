@@ -50,6 +50,9 @@ class GenerateConfig:
     """Object points sampled for the networks."""
     metrics: bool = True
     """Measure penetration volume/depth and contact per grasp for summary.json."""
+    simulate: bool = False
+    """Also run the evaluation's pybullet simulation per grasp: summary.json gets each grasp's displacement sd_cm
+    and success (Vol < 5 cm³ and SD < 2 cm, the paper's rule) and the GSR of the set (about 0.5 s per grasp)."""
     progress: bool = True
     """Show a progress bar over the refinement steps."""
 
@@ -121,16 +124,22 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
     write_outputs(cfg.out, arrays, file_mesh)
 
     per_grasp: list[dict] = [{} for _ in range(len(result))]
-    if cfg.metrics:
-        from c2g_core.metrics import grasps_in_contact, measure_penetration
+    gsr = None
+    if cfg.metrics or cfg.simulate:
+        from c2g_core.metrics import check_grasps
 
         t = time.perf_counter()
-        pen = measure_penetration(obj, result.hand_verts, result.hand_faces)
-        touch = grasps_in_contact(obj, result.hand_verts)
+        checks = check_grasps(obj, result.hand_verts, result.hand_faces, simulate=cfg.simulate)
         result.timings_s["metrics_s"] = time.perf_counter() - t
         for k in range(len(result)):
-            per_grasp[k] = {"vol_cm3": float(pen.vol_cm3[k]), "depth_cm": float(pen.depth_cm[k]),
-                            "in_contact": bool(touch[k])}  # fmt: skip
+            per_grasp[k] = {"vol_cm3": float(checks.vol_cm3[k]), "depth_cm": float(checks.depth_cm[k]),
+                            "in_contact": bool(checks.in_contact[k])}  # fmt: skip
+            if checks.sd_cm is not None and checks.success is not None:
+                per_grasp[k] |= {"sd_cm": float(checks.sd_cm[k]), "success": bool(checks.success[k])}
+        if checks.success is not None:
+            gsr = 100.0 * float(checks.success.mean())
+            log.info("GSR %.1f %% (%d of %d grasps hold: Vol < 5 cm³ and SD < 2 cm)", gsr,
+                     int(checks.success.sum()), len(checks))  # fmt: skip
     for k in range(len(result)):
         if result.refined_blocks is not None:
             from c2g_core.refine import BLOCK_NAMES
@@ -141,6 +150,7 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
         "object": obj.name, "source_path": obj.source_path, "units": cfg.units, "num_grasps": cfg.num_grasps,
         "seed": cfg.seed, "candidates": cfg.candidates, "refine": cfg.refine, "steps": cfg.steps, "hand": hand.name,
         "timings_s": {"load_s": t_load, **result.timings_s, "total_s": time.perf_counter() - t0},
+        **({"gsr_pct": gsr} if gsr is not None else {}),
         "grasps": per_grasp,
     }  # fmt: skip
     (cfg.out / "summary.json").write_text(json.dumps(summary, indent=2))

@@ -54,8 +54,8 @@ def build_datasets(cfg: AnyTrainConfig, hand: HandModel) -> tuple[Dataset, Datas
     train_set = C2GSynthDataset("train", root=cfg.data, hand=hand, num_points=n, seed=cfg.trainer.seed)
     try:
         val_set: Dataset | None = C2GSynthDataset("val", root=cfg.data, hand=hand, num_points=n, seed=cfg.trainer.seed)
-    except DatasetNotFoundError:
-        logger.warning("no val split under %s: training without validation", cfg.data)
+    except DatasetNotFoundError as err:
+        logger.warning("%s: training without validation", err)
         val_set = None
     return train_set, val_set
 

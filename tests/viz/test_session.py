@@ -198,3 +198,27 @@ def test_bad_upload_through_the_button_keeps_the_session(session) -> None:
     session._load_upload()  # what on_upload runs; the error becomes a notification
     assert session.obj is obj
     assert safe_display_name("../../x y$.obj") == "x_y"
+
+
+def test_check_grasp_measures_the_shown_hand_and_goes_stale_when_it_changes(session) -> None:
+    from c2g_core.metrics import check_grasps
+    from c2g_viz.panels import CHECK_HINT
+
+    faces = session.engine.hand.faces.numpy()
+    assert session.panel.gui_check_text.content == CHECK_HINT
+    session.panel.gui_check.value = True  # runs synchronously here
+    expected = check_grasps(session.obj, session.frame.vertices[None], faces).describe(0)
+    text = session.panel.gui_check_text.content
+    assert text.startswith("**GraspNet hand**") and expected in text and " cm → " in text
+    session.panel.gui_run.value = True  # a refined hand is shown now: the old check no longer describes it
+    assert session.panel.gui_check_text.content == CHECK_HINT
+    session.panel.gui_iteration.value = 2
+    session.panel.gui_check.value = True
+    view = session.refinement
+    assert view is not None
+    refined = check_grasps(session.obj, view.vertices[2][None], faces).describe(0)
+    assert "iteration 2)**" in session.panel.gui_check_text.content and refined in session.panel.gui_check_text.content
+    session.panel.gui_iteration.value = 3
+    assert session.panel.gui_check_text.content == CHECK_HINT
+    session.panel.gui_iteration.value = 2  # back to the checked hand: its check shows again
+    assert refined in session.panel.gui_check_text.content

@@ -183,3 +183,20 @@ def test_default_cache_dir_is_outside_the_repo(monkeypatch, tmp_path) -> None:
     assert default_cache_dir() == tmp_path / ".cache" / "c2g" / "dataset"
     repo = Path(datasets_mod.__file__).resolve().parents[2]
     assert not default_cache_dir().resolve().is_relative_to(repo)
+
+
+def test_val_and_test_hold_only_objects_with_20_grasps(hand, tmp_path) -> None:
+    root = tmp_path / "grasps"
+    catalog = tmp_path / "objects.json"
+    write_entries(catalog, [CatalogEntry(r, "val", (0.1, 0.1, 0.1), 1e-4, 100) for r in RECIPES])
+    _write_shard(root / "val" / "shard_000_of_001.npz", hand, [0] * 12 + [1] * 3)
+    _write_shard(root / "val" / "shard_000_of_001_seed1.npz", hand, [0] * 8 + [1] * 2)
+    ds = C2GSynthDataset("val", root=root, catalog=catalog, hand=hand, num_points=N, cache_dir=tmp_path / "c")
+    assert len(ds) == 20 and ds.min_grasps_per_object == 20  # the can's 12 + 8; the bottle's 5 are left out
+    assert set(ds.object_ids.tolist()) == {RECIPES[0].object_id}
+    every = C2GSynthDataset("val", root=root, catalog=catalog, hand=hand, num_points=N, cache_dir=tmp_path / "c",
+                            min_grasps_per_object=1)  # fmt: skip
+    assert len(every) == 25
+    with pytest.raises(DatasetNotFoundError, match=r"no object has 30 or more grasps.*min_grasps_per_object=1"):
+        C2GSynthDataset("val", root=root, catalog=catalog, hand=hand, cache_dir=tmp_path / "c",
+                        min_grasps_per_object=30)  # fmt: skip

@@ -313,10 +313,11 @@ def test_a_second_seed_is_a_second_pass_next_to_the_first(smoke_shard: Path, smo
     assert gs.read_meta(b)["seed"] == 1 and len(b["object_id"]) >= 1
     assert not any(np.array_equal(x, y) for x in a["transl"] for y in b["transl"])  # other candidates, not copies
     assert gs.list_shards(root, "test") == [first, second]
-    assert len(gs.load_split_grasps(root, "test")["object_id"]) == len(a["object_id"]) + len(b["object_id"])
+    every = gs.load_split_grasps(root, "test", min_grasps=1)  # a smoke pass has fewer than 20 grasps per object
+    assert len(every["object_id"]) == len(a["object_id"]) + len(b["object_id"])
     r = summarize_split(root, "test")
     assert r["passes"] == {"0": {"done": 1, "total": 1}, "1": {"done": 1, "total": 1}}
-    ds = C2GSynthDataset("test", root=root, num_points=64, cache_dir=tmp_path / "cache")
+    ds = C2GSynthDataset("test", root=root, num_points=64, cache_dir=tmp_path / "cache", min_grasps_per_object=1)
     assert ds.shard_paths == [first, second] and len(ds) == len(a["object_id"]) + len(b["object_id"])
     assert synth_run.run_synth(cfg) == [second]  # rerunning the pass skips it
 
@@ -342,7 +343,7 @@ def test_verify_regenerates_a_shard_from_its_recorded_settings(smoke_shard: Path
 
 
 def test_export_format(smoke_shard: Path, hand, tmp_path: Path) -> None:
-    folders = export_split(hand, smoke_shard.parent.parent, "test", tmp_path, limit=1, num_points=256)
+    folders = export_split(hand, smoke_shard.parent.parent, "test", tmp_path, limit=1, num_points=256, min_grasps=1)
     assert len(folders) == 1
     z = gs.read_npz(folders[0] / "grasps.npz")
     k = z["global_orient"].shape[0]
@@ -354,7 +355,8 @@ def test_export_format(smoke_shard: Path, hand, tmp_path: Path) -> None:
     np.testing.assert_allclose(z["hand_verts"], ref.vertices.numpy(), atol=1e-6)
     mesh = trimesh.load(folders[0] / "object.obj", process=False)
     assert mesh.extents.max() < 0.3  # metres
-    again = export_split(hand, smoke_shard.parent.parent, "test", tmp_path / "b", limit=1, num_points=256)
+    again = export_split(hand, smoke_shard.parent.parent, "test", tmp_path / "b", limit=1, num_points=256,
+                         min_grasps=1)
     assert (again[0] / "grasps.npz").read_bytes() == (folders[0] / "grasps.npz").read_bytes()
 
 
@@ -420,5 +422,26 @@ def test_coverage_counts_objects_at_each_bar() -> None:
     from c2g_core.data.grasp_stats import coverage
 
     cols = {"object_id": np.array(["a"] * 25 + ["b"] * 12 + ["c"] * 3 + ["z"] * 40)}  # z: not in the split
-    assert coverage(cols, ["a", "b", "c", "d"]) == {"catalog_objects": 4, "objects_with_at_least": {"10": 2, "20": 1}}
-    assert coverage(None, ["a"], bars=(1,)) == {"catalog_objects": 1, "objects_with_at_least": {"1": 0}}
+    r = coverage(cols, ["a", "b", "c", "d"])
+    assert r["catalog_objects"] == 4 and r["objects_with_at_least"] == {"10": 2, "20": 1}
+    assert r["grasp_set"] == {"min_grasps": 1, "objects": 3, "grasps": 40, "left_out": {"d": 0}}
+    held_out = coverage(cols, ["a", "b", "c", "d"], min_grasps=20)["grasp_set"]
+    assert held_out == {"min_grasps": 20, "objects": 1, "grasps": 25, "left_out": {"b": 12, "c": 3, "d": 0}}
+    assert coverage(None, ["a"], bars=(1,))["objects_with_at_least"] == {"1": 0}
+
+
+def test_the_grasp_set_of_val_and_test_leaves_out_objects_under_20_grasps(tmp_path: Path) -> None:
+    ids = np.array(["a"] * 20 + ["b"] * 19 + ["c"] * 1)
+    keep, left_out = gs.grasp_set_mask(ids, 20)
+    assert keep.tolist() == [True] * 20 + [False] * 20 and left_out == {"b": 19, "c": 1}
+    assert gs.min_grasps_per_object("val") == gs.min_grasps_per_object("test") == 20
+    assert gs.min_grasps_per_object("train") == 1
+    rows = {k: np.zeros((len(ids), *shape), dtype=dt) for k, (dt, shape) in gs.GRASP_COLUMNS.items()}
+    rows["object_id"] = ids
+    rows["transl"][:, 0] = np.arange(len(ids))
+    for split in ("train", "test"):
+        gs.write_npz_atomic(gs.shard_path(tmp_path, split, 0, 1), {**rows, "meta_json": gs.meta_array({})})
+    test = gs.load_split_grasps(tmp_path, "test")
+    assert test["object_id"].tolist() == ["a"] * 20 and test["transl"][:, 0].tolist() == list(range(20))
+    assert len(gs.load_split_grasps(tmp_path, "test", min_grasps=1)["object_id"]) == 40
+    assert len(gs.load_split_grasps(tmp_path, "train")["object_id"]) == 40

@@ -41,6 +41,8 @@ def test_comparisons_give_the_same_values(report) -> None:
     pen = items["penetration"]
     assert pen["ratio"] > 0 and pen["max_vol_diff_voxels"] <= 1.0 and pen["max_depth_diff_cm"] < 1e-3
     assert pen["mean_vol_cm3"] > 0  # the test hands do penetrate
+    check = items["check_grasp"]
+    assert check["cold_vhacd"]["median_s"] > 0 and check["cached_vhacd"]["median_s"] > 0
     pap = items["pap_batched"]
     assert pap["ratio"] > 0 and pap["max_abs_param_diff"] < 1e-4
     hand = items["hand_layer"]

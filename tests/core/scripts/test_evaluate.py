@@ -201,7 +201,10 @@ def test_split_objects_take_gt_from_shards(tmp_path) -> None:
             "transl": rng.normal(size=(3, 3)).astype(np.float32)}  # fmt: skip
     full = {k: np.zeros((3, *shape), dtype=dtype) for k, (dtype, shape) in GRASP_COLUMNS.items()}
     write_npz_atomic(shard_path(tmp_path, "test", 0, 1), {**full, **cols})
-    objs = resolve_objects(EvalConfig(objects=("test",), grasps_root=tmp_path, limit_objects=2, num_points=64))
+    cfg = EvalConfig(objects=("test",), grasps_root=tmp_path, limit_objects=2, num_points=64)
+    held_out = resolve_objects(cfg)  # 2 GT grasps: not in the test split's grasp set (>= 20 each), still scored
+    assert [o.name for o in held_out][0] == first and len(held_out) == 2 and held_out[0].gt is None
+    objs = resolve_objects(dataclasses.replace(cfg, min_gt_grasps=1))
     assert [o.name for o in objs][0] == first and len(objs) == 2
     assert objs[0].gt is not None and len(objs[0].gt["transl"]) == 2 and objs[1].gt is None
     np.testing.assert_allclose(objs[0].gt["hand_pose"], cols["hand_pose"][:2])

@@ -36,7 +36,7 @@ def test_generate_writes_aligned_outputs(tmp_path) -> None:
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "c2g_core.scripts.main", "generate", "--object", "mug", "--num-grasps", "3",
            "--seed", "4", "--refine", "pap", "--steps", "5", "--num-points", "256", "--checkpoint", str(ckpt),
-           "--candidates", "2", "--out", str(out)]  # fmt: skip
+           "--candidates", "2", "--simulate", "--out", str(out)]  # fmt: skip
     subprocess.run(cmd, check=True)
     z = np.load(out / "grasps.npz", allow_pickle=False)
     hand = default_hand()
@@ -62,4 +62,7 @@ def test_generate_writes_aligned_outputs(tmp_path) -> None:
     summary = json.loads((out / "summary.json").read_text())
     assert summary["num_grasps"] == 3 and len(summary["grasps"]) == 3 and summary["candidates"] == 2
     assert {"contact_s", "graspnet_s", "refine_s", "rank_s", "total_s"} <= set(summary["timings_s"])  # 6 made, 3 kept
-    assert {"vol_cm3", "depth_cm", "in_contact"} <= set(summary["grasps"][0])
+    assert {"vol_cm3", "depth_cm", "in_contact", "sd_cm", "success"} <= set(summary["grasps"][0])
+    for g in summary["grasps"]:  # --simulate: the paper's rule on the measured figures
+        assert g["success"] == (g["vol_cm3"] < 5.0 and g["sd_cm"] < 2.0) and g["sd_cm"] >= 0.0
+    assert summary["gsr_pct"] == 100.0 * np.mean([g["success"] for g in summary["grasps"]])
