@@ -36,6 +36,8 @@ class Args:
     """Viewport width, pixels."""
     height: int = 800
     """Viewport height, pixels."""
+    check: bool = True
+    """Press "Check grasp" before the shot, so the panel shows the shown hand's figures."""
 
 
 def main(args: Args) -> None:
@@ -52,6 +54,9 @@ def main(args: Args) -> None:
         session = app.wait_for_session(timeout=120)
         page.locator(f'[id="{session.panel.gui_alpha._impl.uuid}"]').wait_for(timeout=60_000)
         session.panel.gui_alpha.value = args.alpha
+        session.worker.wait(60)
+        if args.check:
+            session.check_grasp()
         time.sleep(4.0)
         args.out.parent.mkdir(parents=True, exist_ok=True)
         page.screenshot(path=str(args.out))
