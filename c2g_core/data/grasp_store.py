@@ -186,12 +186,11 @@ def load_split_grasps(root: Path, split: str, min_grasps: int | None = None) -> 
         min_grasps: Leave out objects with fewer grasps (default :func:`min_grasps_per_object`; 1 keeps all).
     """
     cols = concat_columns([read_npz(p) for p in list_shards(root, split)])
-    keep, left_out = grasp_set_mask(cols["object_id"], min_grasps_per_object(split) if min_grasps is None
-                                    else min_grasps)  # fmt: skip
+    need = min_grasps_per_object(split) if min_grasps is None else int(min_grasps)
+    keep, left_out = grasp_set_mask(cols["object_id"], need)
     if left_out:
         logging.getLogger(__name__).info(
             "%s/%s: %d objects with fewer than %d grasps are not in the grasp set (%s); a minimum of 1 keeps them",
-            root, split, len(left_out), min_grasps or min_grasps_per_object(split),
-            ", ".join(f"{k} {v}" for k, v in left_out.items()),
+            root, split, len(left_out), need, ", ".join(f"{k} {v}" for k, v in left_out.items()),
         )
     return select_rows(cols, keep)
