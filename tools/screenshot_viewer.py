@@ -36,8 +36,8 @@ class Args:
     """Viewport width, pixels."""
     height: int = 800
     """Viewport height, pixels."""
-    check: bool = True
-    """Press "Check grasp" before the shot, so the panel shows the shown hand's figures."""
+    check: bool = False
+    """Press "Check grasp" before the shot (its figures show in a notification and in the "Check" folder)."""
 
 
 def main(args: Args) -> None:

@@ -65,7 +65,7 @@ def check_grasps(
         obj: The object in its own frame, metres.
         hand_verts: Posed hands in the object frame, metres.
         hand_faces: The hand's closed faces.
-        simulate: Run the pybullet simulation (about 0.5 s per hand after a one-off V-HACD of the object).
+        simulate: Run the pybullet simulation (0.25 s per hand on the mug after a one-off V-HACD of the object).
         sim: Simulation settings (the evaluation's by default).
         penetration: Penetration-metric settings.
         workers: Simulation processes; 0 or 1 runs in this process.

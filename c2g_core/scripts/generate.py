@@ -30,8 +30,8 @@ class GenerateConfig:
     """Number of grasps K (one per sampled contact map)."""
     candidates: int = 1
     """Hands made per grasp kept (M). With M > 1, M·K hands are made and the best K kept, ranked without simulation
-    by penetration volume under 5 cm³ and then by the grip loss (not in the paper; best 1 of 8 raised val GSR from
-    25.8 to 56.7 %, README "Refinement settings"). 1: the paper's pipeline."""
+    by penetration volume under 5 cm³ and then by the grip loss (not in the paper; M = 4, chosen on val, raised val
+    GSR from 25.8 to 52.5 %, and 8 does no better; README "Refinement settings"). 1: the paper's pipeline."""
     seed: int = 0
     """Seed of the latent samples; the same seed gives the same grasps."""
     refine: Literal["pap", "global", "none"] = "pap"
@@ -52,7 +52,7 @@ class GenerateConfig:
     """Measure penetration volume/depth and contact per grasp for summary.json."""
     simulate: bool = False
     """Also run the evaluation's pybullet simulation per grasp: summary.json gets each grasp's displacement sd_cm
-    and success (Vol < 5 cm³ and SD < 2 cm, the paper's rule) and the GSR of the set (about 0.5 s per grasp)."""
+    and success (Vol < 5 cm³ and SD < 2 cm, the paper's rule) and the GSR of the set (0.25 s per grasp on the mug)."""
     progress: bool = True
     """Show a progress bar over the refinement steps."""
 
