@@ -548,7 +548,8 @@ class ClientSession:
             self.panel.gui_check_text.content = text
 
     def check_grasp(self) -> None:
-        """Measure the shown hand as the evaluation does: penetration, contact, simulation, the paper's verdict."""
+        """Measure the shown hand as the evaluation does: penetration, contact, the paper's single simulation and its
+        verdict, and the robust test (how many of the perturbed simulations hold)."""
         with self.lock:
             obj = self.obj
             verts, _, info = self._shown_hand()
@@ -561,7 +562,9 @@ class ClientSession:
                 note.remove()
         which = ("GraspNet hand" if info["stage"] == "graspnet"
                  else f"refined hand ({info['mode']}, iteration {info['iteration']})")  # fmt: skip
-        text = f"**{which}**  \n{checks.describe(0)}  \n*Holds: Vol < 5 cm³ and SD < 2 cm (the paper's rule).*"
+        text = (f"**{which}**  \n{checks.describe(0)}  \n*Holds: Vol < 5 cm³ and SD < 2 cm (the paper's rule, one "
+                f"simulation); robustly when it also holds in at least {checks.min_hold_rate:.0%} of the "
+                f"{checks.runs} perturbed simulations.*")  # fmt: skip
         with self.lock:
             self.last_check = (key, text)
             self._refresh_check()

@@ -58,6 +58,17 @@ GRASP_COLUMNS: dict[str, tuple[str, tuple[int, ...]]] = {
 }
 """Per-grasp columns of a shard: dtype and trailing shape (leading axis K = number of grasps)."""
 
+ROBUST_COLUMNS: dict[str, tuple[str, tuple[int, ...]]] = {
+    "hold_rate": ("float32", ()),
+    "hold_rate_palm": ("float32", ()),
+    "sd_median_cm": ("float32", ()),
+}
+"""Columns of the robust simulation test (:mod:`c2g_core.data.rejudge`): the hold rate with gravity along −z and
+with gravity pulling the object out of the palm (NaN where not run), and the median −z displacement, cm. A shard
+made before the robust test has none of them until it is re-judged; readers then see NaN ("not judged")."""
+ALL_COLUMNS = {**GRASP_COLUMNS, **ROBUST_COLUMNS}
+"""Every per-grasp column a shard may hold."""
+
 
 def _stem(index: int, count: int, seed: int) -> str:
     if seed < 0:
@@ -113,16 +124,31 @@ def read_npz(path: Path) -> dict[str, np.ndarray]:
         return {k: z[k] for k in z.files}
 
 
-def empty_columns() -> dict[str, np.ndarray]:
-    """Zero-length arrays of every grasp column."""
-    return {k: np.zeros((0, *shape), dtype=dt) for k, (dt, shape) in GRASP_COLUMNS.items()}
+def empty_columns(columns: Mapping[str, tuple[str, tuple[int, ...]]] = GRASP_COLUMNS) -> dict[str, np.ndarray]:
+    """Zero-length arrays of every column of ``columns`` (default: the synthesis columns)."""
+    return {k: np.zeros((0, *shape), dtype=dt) for k, (dt, shape) in columns.items()}
 
 
-def concat_columns(parts: Sequence[Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
-    """Concatenate per-object column dicts in order (dtype-normalised)."""
-    out = empty_columns()
-    for k, (dt, _) in GRASP_COLUMNS.items():
-        arrs = [np.asarray(p[k]).astype(dt) for p in parts if len(p[k])]
+def concat_columns(
+    parts: Sequence[Mapping[str, np.ndarray]], columns: Mapping[str, tuple[str, tuple[int, ...]]] = GRASP_COLUMNS
+) -> dict[str, np.ndarray]:
+    """Concatenate per-object column dicts in order (dtype-normalised).
+
+    A float column of ``columns`` that a part lacks is NaN for that part's rows (a shard that was not re-judged).
+    """
+    out = empty_columns(columns)
+    for k, (dt, shape) in columns.items():
+        arrs = []
+        for p in parts:
+            n = len(p["object_id"]) if "object_id" in p else len(p[k])
+            if not n:
+                continue
+            if k in p:
+                arrs.append(np.asarray(p[k]).astype(dt))
+            elif np.dtype(dt).kind == "f":
+                arrs.append(np.full((n, *shape), np.nan, dtype=dt))
+            else:
+                raise KeyError(f"column '{k}' is missing")
         if arrs:
             out[k] = np.concatenate(arrs, axis=0)
     return out
@@ -177,15 +203,41 @@ def select_rows(cols: Mapping[str, np.ndarray], mask: np.ndarray) -> dict[str, n
     return {k: np.asarray(v)[mask] for k, v in cols.items() if np.ndim(v) > 0}
 
 
-def load_split_grasps(root: Path, split: str, min_grasps: int | None = None) -> dict[str, np.ndarray]:
+DEFAULT_MIN_HOLD_RATE = 0.75
+"""Hold rate (both robust tests: gravity −z and palm-out) a grasp needs to be in its split's grasp set.
+
+The dataset asks more than the metric's robust success (0.5, :data:`c2g_core.metrics.robust.DEFAULT_MIN_HOLD_RATE`):
+GT grasps are the networks' targets and the evaluation's reference, so they should hold whatever simulation judges
+them (docs/dataset_card.md, "Robust filter"). Grasps of shards that were not re-judged (NaN) are kept."""
+
+
+def robust_mask(cols: Mapping[str, np.ndarray], min_hold_rate: float | None) -> np.ndarray:
+    """Rows that pass the robust filter: both hold rates at least ``min_hold_rate``, or not judged (NaN).
+
+    ``None`` keeps every row.
+    """
+    n = len(cols["object_id"])
+    if min_hold_rate is None or "hold_rate" not in cols:
+        return np.ones(n, dtype=bool)
+    judged = np.isfinite(cols["hold_rate"])
+    ok = (cols["hold_rate"] >= min_hold_rate) & (np.nan_to_num(cols["hold_rate_palm"], nan=-1.0) >= min_hold_rate)
+    return ~judged | ok
+
+
+def load_split_grasps(
+    root: Path, split: str, min_grasps: int | None = None, min_hold_rate: float | None = DEFAULT_MIN_HOLD_RATE
+) -> dict[str, np.ndarray]:
     """The grasp set of a split (every final shard, in :func:`list_shards` order) as one column dict.
 
     Args:
         root: Folder that holds ``<split>/shard_*.npz``.
         split: Split name.
         min_grasps: Leave out objects with fewer grasps (default :func:`min_grasps_per_object`; 1 keeps all).
+        min_hold_rate: Leave out re-judged grasps whose robust hold rates are below this (None keeps them); the
+            object minimum counts the grasps that remain.
     """
-    cols = concat_columns([read_npz(p) for p in list_shards(root, split)])
+    cols = concat_columns([read_npz(p) for p in list_shards(root, split)], ALL_COLUMNS)
+    cols = select_rows(cols, robust_mask(cols, min_hold_rate))
     need = min_grasps_per_object(split) if min_grasps is None else int(min_grasps)
     keep, left_out = grasp_set_mask(cols["object_id"], need)
     if left_out:

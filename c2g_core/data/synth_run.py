@@ -35,6 +35,7 @@ from c2g_core.data.catalog import DEFAULT_CATALOG_PATH, read_catalog
 from c2g_core.data.grasp_filter import REJECT_REASONS, FilterConfig, filter_grasps, palm_normals
 from c2g_core.data.grasp_init import TEMPLATE_NAMES, InitConfig
 from c2g_core.data.objects import ObjectRecipe, make_object_mesh
+from c2g_core.data.rejudge import RejudgeConfig, rejudge_shard
 from c2g_core.data.synth import GRASP_TYPES, CloseConfig, OptimConfig, hand_context, object_sdf, synthesize_batch
 from c2g_core.hand.mano import default_hand
 
@@ -381,7 +382,8 @@ def verify_shard(path: Path, workers: int = 2, catalog: Path = DEFAULT_CATALOG_P
     """Regenerate a finished shard from the settings and object list recorded in it, and compare.
 
     The shard is remade from scratch in a temporary folder (``work_dir``, or one under the system temp dir),
-    with the recorded config, seed, shard index and objects.
+    with the recorded config, seed, shard index and objects; a re-judged shard (``meta_json["rejudge"]``) is then
+    re-judged with its recorded settings (:mod:`c2g_core.data.rejudge`).
 
     Returns:
         The names of the arrays that differ (``meta_json`` included); empty when the files are byte-identical.
@@ -398,6 +400,9 @@ def verify_shard(path: Path, workers: int = 2, catalog: Path = DEFAULT_CATALOG_P
         cfg = config_from_meta(meta, out=Path(tmp), work_dir=None, workers=workers, progress=progress,
                                catalog=Path(catalog))  # fmt: skip
         fresh_path = _make_shards(cfg, count, [(i, [by_id[o] for o in meta["objects"]])])[0]
+        if "rejudge" in meta:
+            settings = {k: v for k, v in meta["rejudge"].items() if k != "version"}
+            rejudge_shard(fresh_path, RejudgeConfig(**settings, workers=workers, progress=progress), catalog)
         if fresh_path.read_bytes() == path.read_bytes():
             return []
         fresh = gs.read_npz(fresh_path)

@@ -283,8 +283,19 @@ def crop_hand_faces(
     return [hf[near[k][hf].any(axis=1)] for k in range(hv3.shape[0])]
 
 
-def _simulate(prepared: PreparedObject, hand_verts: np.ndarray, hand_faces: np.ndarray, cfg: SimConfig) -> float:
-    """Run the test in a fresh DIRECT client; return the displacement in metres (worst case if strict)."""
+def _simulate(
+    prepared: PreparedObject,
+    hand_verts: np.ndarray,
+    hand_faces: np.ndarray,
+    cfg: SimConfig,
+    start_shift_m: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    start_quat_xyzw: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0),
+) -> float:
+    """Run the test in a fresh DIRECT client; return the displacement in metres (worst case if strict).
+
+    ``start_shift_m`` and ``start_quat_xyzw`` move the object's start pose (a translation of its centre and a
+    rotation about it); the displacement is measured from that start.
+    """
     p = _pybullet()
     cid = p.connect(p.DIRECT)
     try:
@@ -306,10 +317,10 @@ def _simulate(prepared: PreparedObject, hand_verts: np.ndarray, hand_faces: np.n
         obj_shape = p.createCollisionShape(p.GEOM_MESH, fileName=prepared.vhacd_path, physicsClientId=cid)
         if obj_shape < 0:
             raise RuntimeError(f"pybullet could not load {prepared.vhacd_path}")
-        start = np.asarray(prepared.centre, dtype=np.float64)
+        start = np.asarray(prepared.centre, dtype=np.float64) + np.asarray(start_shift_m, dtype=np.float64)
         obj_body = p.createMultiBody(
             baseMass=cfg.object_mass_kg, baseCollisionShapeIndex=obj_shape, basePosition=start.tolist(),
-            physicsClientId=cid,
+            baseOrientation=list(start_quat_xyzw), physicsClientId=cid,
         )  # fmt: skip
         p.changeDynamics(
             obj_body, -1, lateralFriction=cfg.object_friction, restitution=cfg.object_restitution,
@@ -339,9 +350,29 @@ def _simulate(prepared: PreparedObject, hand_verts: np.ndarray, hand_faces: np.n
         p.disconnect(physicsClientId=cid)
 
 
-def _displacement_cm(prepared: PreparedObject, hand_verts: np.ndarray, faces: np.ndarray, cfg: SimConfig) -> float:
+def simulate_prepared(
+    prepared: PreparedObject,
+    hand_verts: np.ndarray,
+    faces: np.ndarray,
+    cfg: SimConfig,
+    start_shift_m: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    start_quat_xyzw: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0),
+) -> float:
+    """Simulate one grasp of a prepared object (hand faces as given, no cropping) and return the displacement, cm.
+
+    Args:
+        prepared: The object, from :func:`prepare_object`.
+        hand_verts: Posed hand vertices in the object frame, metres.
+        faces: The hand faces to collide with (already cropped, if wanted).
+        cfg: Simulation settings (its ``crop_hand_faces_m`` and ``vhacd`` are not used here).
+        start_shift_m: Translation of the object's start position, metres.
+        start_quat_xyzw: Rotation of the object about its centre at the start (pybullet's x, y, z, w order).
+
+    Returns:
+        The displacement from the start, cm; ``cfg.failure_cm`` (logged) when pybullet fails.
+    """
     try:
-        return 100.0 * _simulate(prepared, hand_verts, faces, cfg)
+        return 100.0 * _simulate(prepared, hand_verts, faces, cfg, start_shift_m, start_quat_xyzw)
     except Exception as err:  # pybullet raises plain errors on bad meshes
         logger.warning("simulation failed (%s: %s); reporting %.3g cm", type(err).__name__, err, cfg.failure_cm)
         return float(cfg.failure_cm)
@@ -382,12 +413,12 @@ def simulation_displacement(
         return float(cfg.failure_cm)
     if cfg.crop_hand_faces_m is not None:
         hf = crop_hand_faces(prepared.vertices, prepared.faces, hv, hf, cfg.crop_hand_faces_m)[0]
-    return _displacement_cm(prepared, hv, hf, cfg)
+    return simulate_prepared(prepared, hv, hf, cfg)
 
 
 def _worker(args: tuple[PreparedObject, np.ndarray, np.ndarray, SimConfig]) -> float:
     """Pool entry point (module level, so it pickles under ``spawn``)."""
-    return _displacement_cm(*args)
+    return simulate_prepared(*args)
 
 
 def simulation_displacements(
@@ -427,7 +458,7 @@ def simulation_displacements(
         faces = [hf] * k
     jobs: list[Any] = [(prepared, hv[i], faces[i], cfg) for i in range(k)]
     if workers <= 1 or k <= 1:
-        return np.array([_displacement_cm(*j) for j in tqdm(jobs, disable=not progress, desc="SD")], dtype=np.float64)
+        return np.array([simulate_prepared(*j) for j in tqdm(jobs, disable=not progress, desc="SD")], dtype=np.float64)
     ctx = multiprocessing.get_context("spawn")
     with ctx.Pool(processes=min(workers, k)) as pool:
         it = pool.imap(_worker, jobs, chunksize=max(1, k // (4 * workers)))

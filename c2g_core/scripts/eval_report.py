@@ -58,9 +58,11 @@ ROW_ORDER = ("Param2Mesh", "Ours w/o PAP", "Ours global opt", "Ours", "Ours, ran
 OPTIONAL_ROWS = ("Ours, ranked",)
 """Rows outside the paper: in the table only when they were run."""
 
+_ROBUST_KEYS = ("egsr_pct", "rgsr_pct")
+"""Robust-test columns (not in the paper)."""
 _HEADER = ("| Methods | Source | Dep (cm) ↓ | Vol (cm³) ↓ | SD Mean (cm) ↓ | SD Var (cm) ↓ | CR (%) ↑ | Div (cm) ↑ "
-           "| GSR (%) ↑ | Vol filled (cm³) | grasps |")  # fmt: skip
-_RULE = "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+           "| GSR (%) ↑ | E-GSR (%) ↑ | R-GSR (%) ↑ | Vol filled (cm³) | grasps |")  # fmt: skip
+_RULE = "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
 
 
 def _fmt(v: float | None, key: str = "") -> str:
@@ -77,12 +79,13 @@ def _cells(values: dict[str, Any] | None) -> list[str]:
 
 def format_rows(rows: dict[str, dict[str, float]]) -> str:
     """A plain-text table of our rows (for the terminal)."""
-    head = f"{'row':<20}" + "".join(f"{k:>12}" for k in (*_KEYS, "num_grasps"))
+    keys = (*_KEYS, *(k for k in _ROBUST_KEYS if all(k in r for r in rows.values())))
+    head = f"{'row':<20}" + "".join(f"{k:>12}" for k in (*keys, "num_grasps"))
     lines = [head]
     for name in ROW_ORDER:
         if name in rows:
             r = rows[name]
-            lines.append(f"{name:<20}" + "".join(f"{r[k]:>12.2f}" for k in _KEYS) + f"{r['num_grasps']:>12d}")
+            lines.append(f"{name:<20}" + "".join(f"{r[k]:>12.2f}" for k in keys) + f"{r['num_grasps']:>12d}")
     return "\n".join(lines)
 
 
@@ -114,7 +117,11 @@ def write_table(path: Path, results: dict) -> None:
         f"to its surface; Vol = object shell voxels ({cfg['penetration']['pitch'] * 100:g} cm) inside the closed hand "
         f"(the filled-voxel variant in its own column); SD = pybullet displacement of the object held by the static "
         f"hand ({sd_setting}); CR = a vertex inside or within 5 mm; GSR = Vol < 5 cm³ and SD < 2 cm; Div = "
-        f"{meta['diversity']}. Var is the ± standard deviation of SD.",
+        f"{meta['diversity']}. Var is the ± standard deviation of SD. E-GSR and R-GSR (not in the paper) come from "
+        f"{cfg.get('robust_runs', 0)} perturbed simulations per grasp (start pose, decomposition, hand mesh, solver "
+        f"iterations; seed {cfg.get('perturb_seed', 0)}): E-GSR is the mean share that holds (0 where Vol ≥ 5 cm³), "
+        f"R-GSR the share of grasps with Vol < 5 cm³ holding in at least {cfg.get('min_hold_rate', 0.5):.0%} of "
+        "them.",
         "",
         "## Ablation (the paper's Table 2 layout)",
         "",
@@ -128,15 +135,16 @@ def write_table(path: Path, results: dict) -> None:
         ours = rows.get(name)
         if ours is None and name in OPTIONAL_ROWS:
             continue
-        extra = ["–", "–"] if ours is None else [_fmt(ours.get("vol_filled_cm3")), str(ours["num_grasps"])]
+        extra = ["–"] * 4 if ours is None else [*(_fmt(ours.get(k)) for k in _ROBUST_KEYS),
+                                                _fmt(ours.get("vol_filled_cm3")), str(ours["num_grasps"])]
         lines.append(f"| {name} | c2g, this run | " + " | ".join(_cells(ours) + extra) + " |")
         cp = PAPER_TABLE2.get(name) or PAPER_TABLE1["ContactPose"].get(name)
         tab = "Tab. 2" if name in PAPER_TABLE2 else "Tab. 1"
         if cp is not None:
-            lines.append(f"| | paper, ContactPose ({tab}) | " + " | ".join(_cells(cp) + ["–", "–"]) + " |")
+            lines.append(f"| | paper, ContactPose ({tab}) | " + " | ".join(_cells(cp) + ["–"] * 4) + " |")
         ob = PAPER_TABLE1["ObMan"].get(name)
         if ob is not None:
-            lines.append("| | paper, ObMan (Tab. 1) | " + " | ".join(_cells(ob) + ["–", "–"]) + " |")
+            lines.append("| | paper, ObMan (Tab. 1) | " + " | ".join(_cells(ob) + ["–"] * 4) + " |")
     lines += ["", "## The paper's Table 1 (comparison with the state of the art, for reference)", "",
               "| Dataset | Methods | Dep | Vol | SD Mean | SD Var | CR | Div | GSR |",
               "|---|---|---:|---:|---:|---:|---:|---:|---:|"]  # fmt: skip

@@ -15,9 +15,12 @@ differ only in the stage that the ablation changes. GT rows use up to K GT grasp
 
 Metrics per grasp (``c2g_core.metrics``): penetration depth (cm), shell and filled voxel volume (cm³), simulation
 displacement (cm; pybullet, the peer settings, worker processes), contact (a vertex inside or within 5 mm) and
-success (volume < 5 cm³ and SD < 2 cm). Per row: means of depth and volume, mean and standard deviation of SD,
-contact rate and GSR (percent) and diversity (cm): the mean over objects of :func:`grasp_diversity`, the mean
-pairwise mean absolute hand-vertex difference between the row's grasps of one object.
+success (volume < 5 cm³ and SD < 2 cm); with the robust test (``--robust-runs``, default 8) also the hold rate
+(the share of perturbed simulations with SD < 2 cm, :mod:`c2g_core.metrics.robust`), its median SD and robust
+success. Per row: means of depth and volume, mean and standard deviation of SD, contact rate, GSR, E-GSR (the
+mean hold rate, 0 where the volume is 5 cm³ or more) and R-GSR (percent), and diversity (cm): the mean over
+objects of :func:`grasp_diversity`, the mean pairwise mean absolute hand-vertex difference between the row's
+grasps of one object.
 """
 
 from __future__ import annotations
@@ -45,7 +48,9 @@ from c2g_core.geometry.objects import SUPPORTED_SUFFIXES, ObjectMesh, load_objec
 from c2g_core.hand import default_hand, load_mano
 from c2g_core.metrics import grasp_diversity, grasp_success, grasps_in_contact, measure_penetration, prepare_object
 from c2g_core.metrics.penetration import PenetrationConfig
+from c2g_core.metrics.robust import DEFAULT_MIN_HOLD_RATE, PerturbConfig, RobustJob, prepare_or_none, robust_batch
 from c2g_core.metrics.simulation import SimConfig, simulation_displacement
+from c2g_core.metrics.success import expected_success_rate, robust_success
 from c2g_core.pipeline import GraspEngine
 from c2g_core.refine import RefineConfig
 from c2g_core.scripts import eval_report
@@ -69,7 +74,7 @@ ALL_ROWS: tuple[RowKey, ...] = ("param2mesh", "wo-pap", "global", "pap", "wo-pap
 """The paper's rows (the default)."""
 EXTRA_ROWS: tuple[RowKey, ...] = ("pap-ranked",)
 """Rows outside the paper, run only when asked for."""
-METRIC_KEYS = ("dep_cm", "vol_cm3", "sd_mean_cm", "sd_std_cm", "cr_pct", "div_cm", "gsr_pct")
+METRIC_KEYS = ("dep_cm", "vol_cm3", "sd_mean_cm", "sd_std_cm", "cr_pct", "div_cm", "gsr_pct", "egsr_pct", "rgsr_pct")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,6 +131,13 @@ class EvalConfig:
     """Show progress bars."""
     sim: SimConfig = SimConfig()
     """Simulation settings (the peer values; --strict overrides sim.strict)."""
+    robust_runs: int = 8
+    """Perturbed simulations per grasp of the robust test (hold rate, E-GSR, R-GSR); 0 runs only the paper's
+    single simulation."""
+    perturb_seed: int = 0
+    """Seed of the robust test's perturbation set."""
+    min_hold_rate: float = DEFAULT_MIN_HOLD_RATE
+    """Hold rate at or above which a grasp succeeds robustly (R-GSR)."""
     penetration: PenetrationConfig = PenetrationConfig()
     """Penetration metric settings."""
 
@@ -312,6 +324,9 @@ def summarise(records: list[dict], groups: list[RowGrasps]) -> dict[str, dict[st
             "gsr_pct": 100.0 * float(a("success").mean()), "vol_filled_cm3": float(a("vol_filled_cm3").mean()),
             "num_grasps": len(rec), "num_objects": len({r["object"] for r in rec}),
         }  # fmt: skip
+        if all("hold_rate" in r for r in rec):
+            rows[name] |= {"egsr_pct": expected_success_rate(a("vol_cm3"), a("hold_rate")),
+                           "rgsr_pct": 100.0 * float(a("success_robust").mean())}  # fmt: skip
     return rows
 
 
@@ -362,6 +377,18 @@ def run_eval(cfg: EvalConfig, engine: GraspEngine | None = None) -> dict:
     for r, d, s in zip(records, sd, ok):
         r["sd_cm"], r["success"] = float(d), bool(s)
     timings["simulate_s"] = time.perf_counter() - t
+    if cfg.robust_runs > 0:
+        t = time.perf_counter()
+        perturb = PerturbConfig(runs=cfg.robust_runs, seed=cfg.perturb_seed, min_hold_rate=cfg.min_hold_rate)
+        variants = {o.name: prepare_or_none(o.mesh, sim, perturb) for o in objects}
+        robust = robust_batch([RobustJob(variants[g.object], g.verts, faces, sim) for g in groups], perturb, workers,
+                              cfg.progress)  # fmt: skip
+        rates = np.concatenate([r.hold_rate for r in robust]) if robust else np.zeros(0)
+        medians = np.concatenate([r.sd_median_cm for r in robust]) if robust else np.zeros(0)
+        robust_ok = robust_success(np.array([r["vol_cm3"] for r in records]), rates, cfg.min_hold_rate)
+        for r, rate, med, ok_r in zip(records, rates, medians, robust_ok):
+            r["hold_rate"], r["sd_median_cm"], r["success_robust"] = float(rate), float(med), bool(ok_r)
+        timings["robust_s"] = time.perf_counter() - t
 
     results = {
         "rows": summarise(records, groups),
@@ -394,7 +421,8 @@ def main(cfg: Annotated[EvalConfig, tyro.conf.arg(name="")]) -> None:
     """Evaluate the paper's ablation rows (Param2Mesh, Ours w/o PAP, Ours global opt, Ours, and GT, Ours (GT),
     Ours w/o PAP (GT) where GT grasps exist) on the same objects and seeds.
 
-    Writes DIR/results.json (per-row metrics: dep_cm, vol_cm3, sd_mean_cm, sd_std_cm, cr_pct, div_cm, gsr_pct;
+    Writes DIR/results.json (per-row metrics: dep_cm, vol_cm3, sd_mean_cm, sd_std_cm, cr_pct, div_cm, gsr_pct,
+    egsr_pct, rgsr_pct;
     per-grasp records; the config), DIR/table.md (the paper's layout, with its published numbers beside ours),
     DIR/scatter_vol_sd.png (Ptr-Vol vs SD, Fig. 4), DIR/tsne_pose.png (t-SNE of pose parameters, Fig. 5) and
     DIR/poses.npz (the evaluated hand parameters).

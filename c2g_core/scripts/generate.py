@@ -51,8 +51,9 @@ class GenerateConfig:
     metrics: bool = True
     """Measure penetration volume/depth and contact per grasp for summary.json."""
     simulate: bool = False
-    """Also run the evaluation's pybullet simulation per grasp: summary.json gets each grasp's displacement sd_cm
-    and success (Vol < 5 cm³ and SD < 2 cm, the paper's rule) and the GSR of the set (0.25 s per grasp on the mug)."""
+    """Also simulate each grasp in pybullet: summary.json gets the paper's single run (sd_cm, success: Vol < 5 cm³
+    and SD < 2 cm) and the robust test (hold_rate: the share of 8 perturbed simulations that hold, sd_median_cm,
+    success_robust), and the set's gsr_pct, egsr_pct and rgsr_pct (`c2g check` documents them)."""
     progress: bool = True
     """Show a progress bar over the refinement steps."""
 
@@ -124,22 +125,19 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
     write_outputs(cfg.out, arrays, file_mesh)
 
     per_grasp: list[dict] = [{} for _ in range(len(result))]
-    gsr = None
+    rates: dict = {}
     if cfg.metrics or cfg.simulate:
         from c2g_core.metrics import check_grasps
 
         t = time.perf_counter()
         checks = check_grasps(obj, result.hand_verts, result.hand_faces, simulate=cfg.simulate)
         result.timings_s["metrics_s"] = time.perf_counter() - t
-        for k in range(len(result)):
-            per_grasp[k] = {"vol_cm3": float(checks.vol_cm3[k]), "depth_cm": float(checks.depth_cm[k]),
-                            "in_contact": bool(checks.in_contact[k])}  # fmt: skip
-            if checks.sd_cm is not None and checks.success is not None:
-                per_grasp[k] |= {"sd_cm": float(checks.sd_cm[k]), "success": bool(checks.success[k])}
-        if checks.success is not None:
-            gsr = 100.0 * float(checks.success.mean())
-            log.info("GSR %.1f %% (%d of %d grasps hold: Vol < 5 cm³ and SD < 2 cm)", gsr,
-                     int(checks.success.sum()), len(checks))  # fmt: skip
+        per_grasp = [checks.record(k) for k in range(len(result))]
+        rates = {k: v for k, v in checks.summary().items() if k != "num_grasps"}
+        if checks.success is not None and checks.hold_rate is not None:
+            log.info("GSR %.1f %% (%d of %d grasps hold: Vol < 5 cm³ and SD < 2 cm); E-GSR %.1f %%, R-GSR %.1f %% "
+                     "(%d perturbed simulations per grasp)", rates["gsr_pct"], int(checks.success.sum()), len(checks),
+                     rates["egsr_pct"], rates["rgsr_pct"], checks.runs)  # fmt: skip
     for k in range(len(result)):
         if result.refined_blocks is not None:
             from c2g_core.refine import BLOCK_NAMES
@@ -150,7 +148,7 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
         "object": obj.name, "source_path": obj.source_path, "units": cfg.units, "num_grasps": cfg.num_grasps,
         "seed": cfg.seed, "candidates": cfg.candidates, "refine": cfg.refine, "steps": cfg.steps, "hand": hand.name,
         "timings_s": {"load_s": t_load, **result.timings_s, "total_s": time.perf_counter() - t0},
-        **({"gsr_pct": gsr} if gsr is not None else {}),
+        **rates,
         "grasps": per_grasp,
     }  # fmt: skip
     (cfg.out / "summary.json").write_text(json.dumps(summary, indent=2))

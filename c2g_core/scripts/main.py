@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import tyro
 
-from c2g_core.scripts import bench, convert_mano, data, evaluate, generate, train
+from c2g_core.scripts import bench, check, convert_mano, data, evaluate, generate, train
 
 
 def _subcommands() -> dict:
@@ -12,6 +12,7 @@ def _subcommands() -> dict:
         "data": data.main,
         "train": train.main,
         "generate": generate.main,
+        "check": check.main,
         "eval": evaluate.main,
         "bench": bench.main,
         "convert-mano": convert_mano.main,

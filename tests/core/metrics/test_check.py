@@ -33,11 +33,28 @@ def test_a_tray_under_the_cube_holds_one_far_below_lets_it_fall_one_inside_fails
     assert checks.vol_cm3[0] == 0.0 and checks.vol_cm3[2] > 5.0
     assert checks.sd_cm[0] < 0.5 and checks.sd_cm[1] > 9.0  # resting vs free fall over 35 steps
     assert checks.success.tolist() == [True, False, False]
-    assert checks.describe(0).endswith("→ holds") and "fails (SD ≥ 2 cm)" in checks.describe(1)
+    assert checks.hold_rate is not None and checks.runs == 8
+    assert checks.hold_rate[0] == 1.0 and checks.hold_rate[1] == 0.0  # every perturbed run agrees on these two
+    assert checks.success_robust.tolist()[:2] == [True, False] and not checks.success_robust[2]  # 2: volume
+    assert "→ holds · holds in 8 of 8 perturbed simulations" in checks.describe(0)
+    assert "fails (SD ≥ 2 cm) · holds in 0 of 8" in checks.describe(1)
     assert "Vol ≥ 5 cm³" in checks.describe(2)
+    assert checks.gsr_pct == pytest.approx(100 / 3) and checks.rgsr_pct == pytest.approx(100 / 3)
+    assert checks.egsr_pct == pytest.approx(100 / 3)
+    rec = checks.record(0)
+    assert rec["success"] and rec["success_robust"] and rec["hold_rate"] == 1.0 and rec["sd_cm"] < 0.5
+    assert checks.summary()["perturbed_runs"] == 8
+
+
+def test_robust_off_keeps_the_single_run_only(tmp_path) -> None:
+    checks = check_grasps((CUBE_V, CUBE_F), _slab(-0.0205)[None], _SLAB_F, sim=SimConfig(cache_dir=str(tmp_path)),
+                          robust=None)  # fmt: skip
+    assert checks.sd_cm is not None and checks.hold_rate is None and checks.success_robust is None
+    assert checks.describe(0).endswith("→ holds") and "hold_rate" not in checks.record(0)
 
 
 def test_without_simulation_there_is_no_verdict() -> None:
     checks = check_grasps((CUBE_V, CUBE_F), _slab(-0.0205)[None], _SLAB_F, simulate=False)
-    assert checks.sd_cm is None and checks.success is None
+    assert checks.sd_cm is None and checks.success is None and checks.hold_rate is None
     assert checks.describe(0) == "Vol 0.00 cm³ · depth 0.00 cm · touches"
+    assert checks.summary() == {"num_grasps": 1}
