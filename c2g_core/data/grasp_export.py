@@ -48,13 +48,15 @@ def pose_hands(hand: HandModel, cols: dict[str, np.ndarray], idx: np.ndarray) ->
 def export_split(
     hand: HandModel, root: Path, split: str, out: Path, limit: int | None = None,
     num_points: int = 2048, catalog: Path = DEFAULT_CATALOG_PATH, min_grasps: int | None = None,
+    min_hold_rate: float | None = gs.GRASP_SET_MIN_HOLD_RATE,
 ) -> list[Path]:
     """Export the first ``limit`` objects of a split's grasp set; returns the written object folders.
 
     ``min_grasps`` leaves out objects with fewer grasps (default: the split's rule,
-    :func:`~c2g_core.data.grasp_store.min_grasps_per_object`; 1 exports every object that has a grasp).
+    :func:`~c2g_core.data.grasp_store.min_grasps_per_object`; 1 exports every object that has a grasp);
+    ``min_hold_rate`` leaves out re-judged grasps below that robust hold rate (None keeps them).
     """
-    cols = gs.load_split_grasps(root, split, min_grasps)
+    cols = gs.load_split_grasps(root, split, min_grasps, min_hold_rate)
     recipes = {r.object_id: r for r in read_catalog(catalog)[split]}
     ids = list(dict.fromkeys(str(x) for x in cols["object_id"]))
     if limit is not None:

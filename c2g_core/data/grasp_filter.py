@@ -11,6 +11,11 @@ paper-style SD test (35 steps, gravity −z, peer settings) is paired with direc
 5. ``sd``: SD(−z) ≤ ``max_sd_cm``;
 6. ``sd_palm``: SD with gravity pulling the object out of the palm (along the palm normal) ≤ ``max_sd_cm``.
 
+With ``robust_runs > 0`` tests 5 and 6 are the robust test instead (:mod:`c2g_core.metrics.robust`): the grasp must
+hold (SD < ``max_sd_cm``) in at least ``min_hold_rate`` of ``robust_runs`` perturbed simulations, with gravity −z
+and then palm-out; the canonical single run is still recorded as ``sd_cm``. 0 (the default) is the single-run
+filter that made the shards of ``c2g-synth-1``; their hold rates are added afterwards (:mod:`c2g_core.data.rejudge`).
+
 Kept grasps also get the number of the six axis gravity directions under which the 35-step SD stays below
 ``max_sd_cm`` (recorded, not filtered on: a static, non-squeezing hand rarely holds in all six).
 """
@@ -59,6 +64,12 @@ class FilterConfig:
     """Contact distance of the ε contacts, metres."""
     friction: float = 0.5
     """Friction coefficient of the ε friction cones."""
+    robust_runs: int = 0
+    """Perturbed simulations of the robust SD tests (0: the single-run tests)."""
+    robust_seed: int = 0
+    """Seed of the robust tests' perturbation set."""
+    min_hold_rate: float = 0.75
+    """Hold rate a grasp needs in each robust SD test (with ``robust_runs > 0``)."""
 
 
 class FilterResult(NamedTuple):
@@ -73,6 +84,9 @@ class FilterResult(NamedTuple):
     sd_palm_cm: np.ndarray
     dirs_held: np.ndarray  # (B,) int, -1 where not measured
     palm_up: np.ndarray  # (B,) palm normal · +z
+    hold_rate: np.ndarray  # (B,) robust −z hold rate (NaN where not run)
+    hold_rate_palm: np.ndarray  # (B,) robust palm-out hold rate
+    sd_median_cm: np.ndarray  # (B,) median −z displacement of the robust runs
 
 
 def segment_labels(hand: HandModel) -> np.ndarray:
@@ -111,8 +125,11 @@ def filter_grasps(
     labels = segment_labels(hand)
     nan = lambda: np.full(b, np.nan)  # noqa: E731
     res = FilterResult(np.zeros(b, dtype=np.int64), nan(), nan(), nan(), nan(), nan(), nan(),
-                       np.full(b, -1, dtype=np.int64), palm_dirs[:, 2].astype(np.float64))  # fmt: skip
-    prepared = None
+                       np.full(b, -1, dtype=np.int64), palm_dirs[:, 2].astype(np.float64),
+                       nan(), nan(), nan())  # fmt: skip
+    perturb = metrics.PerturbConfig(runs=max(cfg.robust_runs, 1), seed=cfg.robust_seed,
+                                    min_hold_rate=cfg.min_hold_rate)  # fmt: skip
+    prepared, variants = None, None
     for k in range(b):
         others = touching[k].sum() - touching[k, THUMB]
         if not (touching[k, THUMB] and others >= 1):
@@ -134,14 +151,28 @@ def filter_grasps(
         if prepared is None:
             prepared = metrics.prepare_object(obj, sim)
         down = dataclasses.replace(sim, gravity_dir=(0.0, 0.0, -1.0), strict=False)
+        out = dataclasses.replace(down, gravity_dir=tuple(float(v) for v in palm_dirs[k]))
         res.sd_cm[k] = metrics.simulation_displacement(prepared, None, vertices[k], faces, down)
-        if res.sd_cm[k] > cfg.max_sd_cm:
+        if cfg.robust_runs > 0:
+            if variants is None:
+                variants = metrics.prepare_variants(obj, sim, perturb)
+            rob = metrics.robust_displacements(obj, vertices[k : k + 1], faces, down, perturb, variants=variants)
+            res.hold_rate[k], res.sd_median_cm[k] = rob.hold_rate[0], rob.sd_median_cm[0]
+            if res.hold_rate[k] < cfg.min_hold_rate:
+                res.reason[k] = 5
+                continue
+        elif res.sd_cm[k] > cfg.max_sd_cm:
             res.reason[k] = 5
             continue
         if cfg.palm_out_test:
-            out = dataclasses.replace(down, gravity_dir=tuple(float(v) for v in palm_dirs[k]))
             res.sd_palm_cm[k] = metrics.simulation_displacement(prepared, None, vertices[k], faces, out)
-            if res.sd_palm_cm[k] > cfg.max_sd_cm:
+            if cfg.robust_runs > 0:
+                rob = metrics.robust_displacements(obj, vertices[k : k + 1], faces, out, perturb, variants=variants)
+                res.hold_rate_palm[k] = rob.hold_rate[0]
+                if res.hold_rate_palm[k] < cfg.min_hold_rate:
+                    res.reason[k] = 6
+                    continue
+            elif res.sd_palm_cm[k] > cfg.max_sd_cm:
                 res.reason[k] = 6
                 continue
         if cfg.axis_test:

@@ -10,7 +10,18 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from c2g_core.data.catalog import read_catalog
-from c2g_core.data.grasp_store import concat_columns, list_shards, min_grasps_per_object, parse_shard_name, read_npz
+from c2g_core.data.grasp_store import (
+    ALL_COLUMNS,
+    DEFAULT_MIN_HOLD_RATE,
+    GRASP_SET_MIN_HOLD_RATE,
+    concat_columns,
+    list_shards,
+    min_grasps_per_object,
+    parse_shard_name,
+    read_npz,
+    robust_mask,
+    select_rows,
+)
 
 
 def summarize_columns(cols: Mapping[str, np.ndarray]) -> dict:
@@ -94,19 +105,43 @@ def coverage(
     }
 
 
+def robust_summary(cols: Mapping[str, np.ndarray], min_hold_rate: float = DEFAULT_MIN_HOLD_RATE) -> dict:
+    """How many stored grasps the robust test judged, their hold rates, and how many pass the grasp set's bar."""
+    rate = np.asarray(cols["hold_rate"], dtype=np.float64)
+    palm = np.asarray(cols["hold_rate_palm"], dtype=np.float64)
+    judged = np.isfinite(rate)
+    if not judged.any():
+        return {"judged": 0, "min_hold_rate": min_hold_rate}
+    passed = robust_mask(cols, min_hold_rate) & judged
+    both = np.where(np.isfinite(palm), np.minimum(rate, palm), 0.0)[judged]
+    return {
+        "judged": int(judged.sum()), "min_hold_rate": min_hold_rate,
+        "hold_rate_mean": float(rate[judged].mean()), "hold_rate_median": float(np.median(rate[judged])),
+        "hold_rate_palm_mean": float(np.nanmean(palm[judged])) if np.isfinite(palm[judged]).any() else None,
+        "both_hold_rates_mean": float(both.mean()),
+        "passed": int(passed.sum()), "passed_pct": float(100.0 * passed.sum() / judged.sum()),
+        "sd_median_cm_mean": float(np.nanmean(np.asarray(cols["sd_median_cm"], dtype=np.float64)[judged])),
+    }  # fmt: skip
+
+
 def summarize_split(
     root: Path, split: str, catalog: Path | None = None, palmar_rest: np.ndarray | None = None
 ) -> dict:
     """Finished shards of a split (all seed passes) plus the objects already checkpointed in shards being made.
 
     ``passes`` maps each seed to ``{"done": finished shards, "total": shards of that pass}``. With a ``catalog``
-    the summary also counts the split's objects that reach the size bars and its grasp set (:func:`coverage`; every
-    other figure covers all stored grasps); with the hand's rest
+    the summary also counts the split's objects that reach the size bars and its grasp set (:func:`coverage`, over
+    the grasps the readers keep by default; ``robust_coverage`` the same with the robust filter applied); every
+    other figure covers all stored grasps, and ``robust`` says how many were re-judged and passed
+    (:func:`robust_summary`); with the hand's rest
     palm normal ``palmar_rest`` it summarises the approach directions (:func:`approach_summary`).
     """
     shards = list_shards(root, split)
     parts = [read_npz(p) for p in shards]
-    cols = concat_columns(parts) if parts else None
+    cols = concat_columns(parts, ALL_COLUMNS) if parts else None
+    kept = select_rows(cols, robust_mask(cols, GRASP_SET_MIN_HOLD_RATE)) if cols is not None else None
+    robust_kept = select_rows(cols, robust_mask(cols, DEFAULT_MIN_HOLD_RATE)) if cols is not None else None
+    ids = [r.object_id for r in read_catalog(catalog).get(split, [])] if catalog is not None else []
     passes: dict[str, dict[str, int]] = {}
     for p in shards:
         _, count, seed = parse_shard_name(p.name)  # type: ignore[misc]
@@ -119,9 +154,11 @@ def summarize_split(
         "passes": dict(sorted(passes.items(), key=lambda kv: int(kv[0]))),
         "per_shard": {p.name: int(len(c["object_id"])) for p, c in zip(shards, parts)},
         **(summarize_columns(cols) if cols is not None else {"grasps": 0, "objects": 0}),
+        **({"robust": robust_summary(cols)} if cols is not None else {}),
         "in_progress_objects": partial_objects,
-        **(coverage(cols, [r.object_id for r in read_catalog(catalog).get(split, [])],
-                    min_grasps=min_grasps_per_object(split)) if catalog is not None else {}),
+        **(coverage(kept, ids, min_grasps=min_grasps_per_object(split)) if catalog is not None else {}),
+        **({"robust_coverage": coverage(robust_kept, ids, min_grasps=min_grasps_per_object(split))}
+           if catalog is not None else {}),
         **(approach_summary(cols["object_id"], approach_sides(cols["global_orient"], palmar_rest))
            if palmar_rest is not None and cols is not None else {}),
     }  # fmt: skip

@@ -204,11 +204,17 @@ def select_rows(cols: Mapping[str, np.ndarray], mask: np.ndarray) -> dict[str, n
 
 
 DEFAULT_MIN_HOLD_RATE = 0.75
-"""Hold rate (both robust tests: gravity −z and palm-out) a grasp needs to be in its split's grasp set.
+"""Hold rate (both robust tests: gravity −z and palm-out) of the robust filter: the bar ``c2g data stats`` reports,
+the synthesis top-up filters with, and ``--min-hold-rate`` of the readers applies.
 
 The dataset asks more than the metric's robust success (0.5, :data:`c2g_core.metrics.robust.DEFAULT_MIN_HOLD_RATE`):
 GT grasps are the networks' targets and the evaluation's reference, so they should hold whatever simulation judges
-them (docs/dataset_card.md, "Robust filter"). Grasps of shards that were not re-judged (NaN) are kept."""
+them (docs/robust_test.md). Grasps of shards that were not re-judged (NaN) always pass."""
+
+GRASP_SET_MIN_HOLD_RATE: float | None = None
+"""The bar the readers apply by default. None (for now): the re-judged hold rates are recorded but the grasp sets
+stay as synthesised until the robust top-up synthesis brings them back to their size bars (docs/robust_test.md,
+"Switching the grasp sets"); then this becomes :data:`DEFAULT_MIN_HOLD_RATE`."""
 
 
 def robust_mask(cols: Mapping[str, np.ndarray], min_hold_rate: float | None) -> np.ndarray:
@@ -225,7 +231,7 @@ def robust_mask(cols: Mapping[str, np.ndarray], min_hold_rate: float | None) -> 
 
 
 def load_split_grasps(
-    root: Path, split: str, min_grasps: int | None = None, min_hold_rate: float | None = DEFAULT_MIN_HOLD_RATE
+    root: Path, split: str, min_grasps: int | None = None, min_hold_rate: float | None = GRASP_SET_MIN_HOLD_RATE
 ) -> dict[str, np.ndarray]:
     """The grasp set of a split (every final shard, in :func:`list_shards` order) as one column dict.
 

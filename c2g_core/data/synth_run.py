@@ -132,6 +132,11 @@ def split_objects(cfg: SynthConfig) -> list[ObjectRecipe]:
     return recipes
 
 
+def shard_columns(cfg: SynthConfig) -> dict[str, tuple[str, tuple[int, ...]]]:
+    """The columns a shard of ``cfg`` stores: the synthesis columns, plus the robust ones with a robust filter."""
+    return gs.ALL_COLUMNS if cfg.filter.robust_runs > 0 else gs.GRASP_COLUMNS
+
+
 def _select(types: list[str], energy: np.ndarray, k: int) -> list[int]:
     """Up to ``k`` indices, round-robin over grasp types, lowest energy first within a type."""
     by_type = {
@@ -187,12 +192,15 @@ def synthesize_object(recipe: ObjectRecipe, cfg: SynthConfig) -> tuple[dict[str,
                 "palm_up": fr.palm_up[k], "energy": float(res.energy[k]), "e_fc": float(t.fc[k]),
                 "e_dis": float(t.dis[k]), "e_pen": float(t.pen[k]), "e_inside": float(t.inside[k]),
                 "e_spen": float(t.spen[k]), "e_joints": float(t.joints[k]), "e_prior": float(t.prior[k]),
+                "hold_rate": fr.hold_rate[k], "hold_rate_palm": fr.hold_rate_palm[k],
+                "sd_median_cm": fr.sd_median_cm[k],
             })  # fmt: skip
         if len(rows) >= cfg.grasps_per_object:
             break
     pick = _select([str(x["grasp_type"]) for x in rows], np.array([x["energy"] for x in rows]), cfg.grasps_per_object)
+    columns = shard_columns(cfg)
     cols = gs.concat_columns([{k: np.asarray([rows[i][k] for i in pick]).reshape(len(pick), *shape)
-                               for k, (_, shape) in gs.GRASP_COLUMNS.items()}]) if pick else gs.empty_columns()
+                               for k, (_, shape) in columns.items()}], columns) if pick else gs.empty_columns(columns)
     stats = {
         "object_id": recipe.object_id, "candidates": n_cand, "passed": len(rows), "kept": len(pick),
         "reasons": dict(sorted(reasons.items())), "types_candidates": dict(sorted(types_all.items())),
@@ -338,7 +346,7 @@ def _write_shard(cfg: SynthConfig, i: int, count: int, members: list[ObjectRecip
         parts.append(arr)
     meta = {"version": SYNTH_VERSION, "split": cfg.split, "shard": [i, count], "seed": cfg.seed,
             "config": content_config(cfg), "objects": [r.object_id for r in members], "stats": stats}  # fmt: skip
-    gs.write_npz_atomic(final, {**gs.concat_columns(parts), "meta_json": gs.meta_array(meta)})
+    gs.write_npz_atomic(final, {**gs.concat_columns(parts, shard_columns(cfg)), "meta_json": gs.meta_array(meta)})
     shutil.rmtree(pdir)
     logger.info("wrote %s (%d grasps)", final, sum(s["kept"] for s in stats))
     return final

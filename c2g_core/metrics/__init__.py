@@ -26,6 +26,10 @@ from c2g_core.metrics.penetration import measure_penetration as measure_penetrat
 from c2g_core.metrics.penetration import penetration_depth as penetration_depth
 from c2g_core.metrics.penetration import penetration_volume as penetration_volume
 from c2g_core.metrics.penetration import voxelize_object as voxelize_object
+from c2g_core.metrics.robust import PerturbConfig as PerturbConfig
+from c2g_core.metrics.robust import RobustSD as RobustSD
+from c2g_core.metrics.robust import prepare_variants as prepare_variants
+from c2g_core.metrics.robust import robust_displacements as robust_displacements
 from c2g_core.metrics.simulation import AXIS_DIRECTIONS as AXIS_DIRECTIONS
 from c2g_core.metrics.simulation import DEFAULT_CACHE_DIR as DEFAULT_CACHE_DIR
 from c2g_core.metrics.simulation import PreparedObject as PreparedObject
@@ -37,5 +41,8 @@ from c2g_core.metrics.simulation import simulation_displacement as simulation_di
 from c2g_core.metrics.simulation import simulation_displacements as simulation_displacements
 from c2g_core.metrics.success import MAX_SD_CM as MAX_SD_CM
 from c2g_core.metrics.success import MAX_VOL_CM3 as MAX_VOL_CM3
+from c2g_core.metrics.success import expected_success_rate as expected_success_rate
 from c2g_core.metrics.success import grasp_success as grasp_success
+from c2g_core.metrics.success import robust_success as robust_success
+from c2g_core.metrics.success import robust_success_rate as robust_success_rate
 from c2g_core.metrics.success import success_rate as success_rate

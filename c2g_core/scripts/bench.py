@@ -299,19 +299,35 @@ def bench_penetration(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict
 
 
 def bench_check_grasp(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
-    """The viewer's "Check grasp" on one GraspNet hand: penetration, contact and the simulation; the first call with
-    an empty V-HACD cache (a new object), then with the decomposition cached (every later check of the object)."""
+    """The viewer's "Check grasp" on one GraspNet hand: penetration, contact, the paper's single simulation and the
+    robust test; the first call with an empty V-HACD cache (a new object), then with the decompositions cached
+    (every later check of the object). Also the simulations alone: one single run against one robust test (8
+    perturbed runs) of the same grasp."""
     import tempfile  # noqa: PLC0415
 
-    from c2g_core.metrics import SimConfig, check_grasps  # noqa: PLC0415
+    from c2g_core.metrics import SimConfig, check_grasps, simulation_displacements  # noqa: PLC0415
+    from c2g_core.metrics.robust import PerturbConfig, prepare_variants, robust_displacements  # noqa: PLC0415
 
     hand = engine.predict_grasp(obj, engine.decode_contact(obj, engine.sample_latents(1, seed=3))).vertices
     faces = engine.hand.faces.numpy()
+    repeats = 1 if cfg.quick else cfg.repeats
     with tempfile.TemporaryDirectory() as cache:
         sim = SimConfig(cache_dir=cache)
         cold = time_calls(lambda: check_grasps(obj, hand, faces, sim=sim), 1, warmup=0)
-        warm = time_calls(lambda: check_grasps(obj, hand, faces, sim=sim), 1 if cfg.quick else cfg.repeats, 0)
-    return {"cold_vhacd": _stats(cold), "cached_vhacd": _stats(warm), "target": "none (reported in the README)"}
+        warm = time_calls(lambda: check_grasps(obj, hand, faces, sim=sim), repeats, 0)
+        single_check = time_calls(lambda: check_grasps(obj, hand, faces, sim=sim, robust=None), repeats, 0)
+        variants = prepare_variants(obj, sim, PerturbConfig())
+        one = time_calls(lambda: simulation_displacements(variants[0], hand, faces, sim), repeats, 0)
+        rob = time_calls(lambda: robust_displacements(obj, hand, faces, sim, variants=variants), repeats, 0)
+        full = PerturbConfig(early_stop_runs=0)
+        rob_full = time_calls(lambda: robust_displacements(obj, hand, faces, sim, full, variants=variants), repeats, 0)
+        made = int(robust_displacements(obj, hand, faces, sim, variants=variants).runs_made[0])
+    return {"cold_vhacd": _stats(cold), "cached_vhacd": _stats(warm), "single_run_check": _stats(single_check),
+            "single_run_sim": _stats(one), "robust_sim": _stats(rob), "robust_runs_made": made,
+            "robust_sim_no_early_stop": _stats(rob_full),
+            "robust_over_single": statistics.median(rob) / statistics.median(one),
+            "robust_no_early_stop_over_single": statistics.median(rob_full) / statistics.median(one),
+            "target": "robust_over_single <= 8"}  # fmt: skip
 
 
 def _train_batch(obj: Any, batch: int, num_points: int) -> Any:

@@ -1,4 +1,4 @@
-"""``c2g check``: judge any grasp set of one object with every metric of the evaluation."""
+"""`c2g check`: judge any grasp set of one object with every metric of the evaluation."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from c2g_core.metrics.robust import DEFAULT_MIN_HOLD_RATE
 log = logging.getLogger(__name__)
 
 HAND_MESH_SUFFIXES = (".ply", ".obj", ".stl", ".off")
-"""Hand mesh files read from a ``--grasps`` folder."""
+"""Hand mesh files read from a `--grasps` folder."""
 _UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
 
@@ -31,9 +31,9 @@ class CheckConfig:
     """Judge the grasps of one object: penetration, contact, the paper's simulation and the robust one."""
 
     object: Path
-    """The object mesh, in the frame of the grasps (as ``c2g generate`` and ``c2g data export`` write them)."""
+    """The object mesh, in the frame of the grasps (as `c2g generate` and `c2g data export` write them)."""
     grasps: Path
-    """The grasps: an npz with ``hand_verts`` (K, V, 3) and ``hand_faces`` (F, 3) (what ``c2g generate`` writes), or
+    """The grasps: an npz with `hand_verts` (K, V, 3) and `hand_faces` (F, 3) (what `c2g generate` writes), or
     a folder of hand meshes (.ply .obj .stl .off), one hand per file, read in name order."""
     out: Path | None = None
     """Write the per-grasp figures and the set's rates to this JSON file."""
@@ -54,7 +54,7 @@ class CheckConfig:
 
 
 def read_grasps(path: Path, scale: float = 1.0) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The hands of a grasp file or folder as ``(vertices (V, 3) metres, faces (F, 3))`` pairs.
+    """The hands of a grasp file or folder as `(vertices (V, 3) metres, faces (F, 3))` pairs.
 
     Raises:
         GraspInputError: When the file or folder is missing, unreadable or holds no hand.
@@ -123,7 +123,7 @@ def format_table(records: list[dict]) -> str:
 
 
 def run_check(cfg: CheckConfig) -> dict:
-    """Judge the grasps of ``cfg`` and return the summary (also written to ``cfg.out`` when set)."""
+    """Judge the grasps of `cfg` and return the summary (also written to `cfg.out` when set)."""
     from c2g_core.geometry.objects import load_object  # noqa: PLC0415
     from c2g_core.metrics import check_grasps  # noqa: PLC0415
     from c2g_core.metrics.robust import PerturbConfig  # noqa: PLC0415

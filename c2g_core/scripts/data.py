@@ -75,6 +75,9 @@ class ExportCommand:
     """Object surface points per object (seeded) for the contact maps."""
     catalog: Path = DEFAULT_CATALOG_PATH
     """Object catalog JSON."""
+    min_hold_rate: float | None = None
+    """Export only grasps whose robust hold rates (gravity −z and palm-out, `c2g data rejudge`) are at least this,
+    e.g. 0.75; None exports them all. The per-object minimum counts the grasps that remain."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -162,7 +165,7 @@ def main(cfg: Annotated[DataCommand, tyro.conf.arg(name="")]) -> None:
         from c2g_core.hand import default_hand  # noqa: PLC0415
 
         folders = export_split(default_hand(), cfg.root, cfg.split, cfg.out, cfg.limit, cfg.num_points, cfg.catalog,
-                               cfg.min_grasps_per_object)
+                               cfg.min_grasps_per_object, cfg.min_hold_rate)
         log.info("exported %d objects to %s", len(folders), cfg.out)
     elif isinstance(cfg, StatsCommand):
         print_stats(cfg)
@@ -196,6 +199,18 @@ def print_stats(cfg: StatsCommand) -> None:
             g = r["grasps_per_object"]
             line += (f" ({g['min']}–{g['max']} per object); vol {r['vol_cm3']['mean']:.2f} cm³, "
                      f"SD {r['sd_cm']['mean']:.2f} cm, ε > 0 {r['eps_positive_pct']:.0f} %; types {r['grasp_types']}")
+        rb = r.get("robust", {})
+        if rb.get("judged"):
+            line += (f"; robust test: {rb['judged']} judged, hold rate mean {rb['hold_rate_mean']:.2f} (−z) and "
+                     f"{rb['hold_rate_palm_mean'] or 0:.2f} (palm-out), {rb['passed']} ({rb['passed_pct']:.0f} %) hold "
+                     f"in ≥ {rb['min_hold_rate']:.0%} of both")  # fmt: skip
+            rc = r.get("robust_coverage")
+            if rc:
+                bars = ", ".join(f"≥ {b}: {n}" for b, n in rc["objects_with_at_least"].items())
+                line += f"; with the robust filter, objects {bars}, grasp set {rc['grasp_set']['grasps']} grasps on " \
+                        f"{rc['grasp_set']['objects']} objects"
+        elif r["grasps"]:
+            line += "; robust test: not re-judged yet"
         if r.get("approach_side_pct"):
             sides = " ".join(f"{k} {v:.0f}" for k, v in r["approach_side_pct"].items())
             line += f"; approach side % {sides}"

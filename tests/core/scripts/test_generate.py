@@ -66,3 +66,10 @@ def test_generate_writes_aligned_outputs(tmp_path) -> None:
     for g in summary["grasps"]:  # --simulate: the paper's rule on the measured figures
         assert g["success"] == (g["vol_cm3"] < 5.0 and g["sd_cm"] < 2.0) and g["sd_cm"] >= 0.0
     assert summary["gsr_pct"] == 100.0 * np.mean([g["success"] for g in summary["grasps"]])
+    for g in summary["grasps"]:  # and the robust test's hold rate over 8 perturbed simulations
+        assert 0.0 <= g["hold_rate"] <= 1.0 and g["hold_rate"] * 8 == round(g["hold_rate"] * 8)
+        assert g["success_robust"] == (g["vol_cm3"] < 5.0 and g["hold_rate"] >= 0.5)
+    vol = np.array([g["vol_cm3"] for g in summary["grasps"]])
+    rate = np.array([g["hold_rate"] for g in summary["grasps"]])
+    assert summary["egsr_pct"] == 100.0 * np.mean(np.where(vol < 5.0, rate, 0.0))
+    assert summary["rgsr_pct"] == 100.0 * np.mean([g["success_robust"] for g in summary["grasps"]])
