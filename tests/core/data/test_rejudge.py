@@ -86,8 +86,8 @@ def test_readers_apply_a_hold_rate_bar_and_keep_shards_not_judged(rejudged, tmp_
 
 
 def test_a_robust_synthesis_filter_stores_hold_rates_and_regenerates(smoke_cfg, tmp_path) -> None:
-    cfg = dataclasses.replace(smoke_cfg, out=tmp_path,
-                              filter=dataclasses.replace(smoke_cfg.filter, robust_runs=2, min_hold_rate=0.0))  # fmt: skip
+    robust = dataclasses.replace(smoke_cfg.filter, robust_runs=2, min_hold_rate=0.0)
+    cfg = dataclasses.replace(smoke_cfg, out=tmp_path, filter=robust)
     path = synth_run.run_synth(cfg)[0]
     arr = gs.read_npz(path)
     assert set(gs.ALL_COLUMNS) <= set(arr)

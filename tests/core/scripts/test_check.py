@@ -28,8 +28,8 @@ def _scene(tmp_path):
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "c2g_core.scripts.main", "check", *args], capture_output=True, check=False,
-                          text=True)  # fmt: skip
+    cmd = [sys.executable, "-m", "c2g_core.scripts.main", "check", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, check=False)
 
 
 def test_check_cli_judges_a_grasp_file_and_writes_the_contract(tmp_path) -> None:
