@@ -62,6 +62,13 @@ def slerp(z_a: np.ndarray, z_b: np.ndarray, alphas: np.ndarray) -> np.ndarray:
     return (np.sin((1 - alphas) * omega) / s)[:, None] * z_a + (np.sin(alphas * omega) / s)[:, None] * z_b
 
 
+def _with_overrides(cfg: RefineConfig | None, mode: str | None, steps: int | None) -> RefineConfig:
+    """``cfg`` (or the default) with ``mode`` and ``steps`` replaced where they are given."""
+    cfg = cfg if cfg is not None else RefineConfig()
+    changes = {k: v for k, v in (("mode", mode), ("steps", steps)) if v is not None}
+    return dataclasses.replace(cfg, **changes) if changes else cfg
+
+
 class GraspEngine:
     """Stage 1 (ContactCVAE), stage 2 (GraspNet) and stage 3 (refinement) behind one object.
 
@@ -194,11 +201,14 @@ class GraspEngine:
     # ------------------------------------------------------------------ stage 3
     def refine(
         self, obj: ObjectMesh, contact: np.ndarray, params: HandParams,
-        mode: Literal["pap", "global", "none"] = "pap", steps: int = 200, record: bool = True,
+        mode: Literal["pap", "global", "none"] | None = None, steps: int | None = None, record: bool = True,
         cfg: RefineConfig | None = None, on_step=None,
     ) -> RefineResult:  # fmt: skip
-        """Refine GraspNet's hands against the contact maps they came from (see :func:`refine_grasp`)."""
-        cfg = dataclasses.replace(cfg or RefineConfig(), mode=mode, steps=steps)
+        """Refine GraspNet's hands against the contact maps they came from (see :func:`refine_grasp`).
+
+        ``mode`` and ``steps``, when given, replace those of ``cfg`` (default :class:`RefineConfig`: PAP, 200 steps).
+        """
+        cfg = _with_overrides(cfg, mode, steps)
         with self.lock:
             c = self._prepare(obj)
             contact_t = torch.as_tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
@@ -220,10 +230,12 @@ class GraspEngine:
 
     # ------------------------------------------------------------------ everything
     def synthesize(
-        self, obj: ObjectMesh, k: int, seed: int = 0, mode: Literal["pap", "global", "none"] = "pap",
-        steps: int = 200, cfg: RefineConfig | None = None, on_step=None, candidates: int = 1,
+        self, obj: ObjectMesh, k: int, seed: int = 0, mode: Literal["pap", "global", "none"] | None = None,
+        steps: int | None = None, cfg: RefineConfig | None = None, on_step=None, candidates: int = 1,
     ) -> GraspResult:  # fmt: skip
         """Sample ``k`` contact maps, predict a hand for each and refine them; numpy in, numpy out.
+
+        ``mode`` and ``steps``, when given, replace those of ``cfg`` (default :class:`RefineConfig`: PAP, 200 steps).
 
         With ``candidates`` = M > 1, M·k hands are made and the best k kept, best first, ranked without simulation
         by :func:`c2g_core.refine.ranking.rank_grasps` (penetration volume under 5 cm³, then the grip loss). M = 1
@@ -241,7 +253,7 @@ class GraspEngine:
         pred = self.predict_grasp(obj, contact)
         timings["graspnet_s"] = time.perf_counter() - t
         t = time.perf_counter()
-        res = self.refine(obj, contact, pred.params, mode=mode, steps=steps, record=False, cfg=cfg, on_step=on_step)
+        res = self.refine(obj, contact, pred.params, record=False, cfg=_with_overrides(cfg, mode, steps), on_step=on_step)
         timings["refine_s"] = time.perf_counter() - t
         verts = self.hand_vertices(res.params)
         p = res.params.to_numpy()

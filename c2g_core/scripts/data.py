@@ -84,8 +84,8 @@ class ExportCommand:
 class CatalogCommand:
     """Rebuild the object catalog (recipes split by object) as JSON."""
 
-    out: Path = DEFAULT_CATALOG_PATH
-    """Output JSON file."""
+    out: Path
+    """Output JSON file (required, so the shipped assets/data/objects.json is only replaced when named)."""
     seed: int = 0
     """Seed of the draw."""
 

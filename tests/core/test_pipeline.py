@@ -10,6 +10,7 @@ from c2g_core.geometry import load_object
 from c2g_core.hand import default_hand
 from c2g_core.networks import ContactCVAE, ContactCVAEConfig, GraspNet, GraspNetConfig, PointNetEncoderConfig
 from c2g_core.pipeline import GraspEngine
+from c2g_core.refine import RefineConfig
 
 
 def tiny_encoder(channels: int) -> PointNetEncoderConfig:
@@ -75,3 +76,15 @@ def test_candidates_keep_the_best_ranked_hands(engine: GraspEngine, mug) -> None
     assert kept.refined_blocks.shape == (2, 7) and kept.diverged.shape == (2,) and "rank_s" in kept.timings_s
     with pytest.raises(ValueError, match="candidates"):
         engine.synthesize(mug, k=2, candidates=0)
+
+
+def test_refine_config_steps_and_mode_are_not_overridden(engine: GraspEngine, mug) -> None:
+    contact = engine.decode_contact(mug, engine.sample_latents(2, seed=1))
+    params = engine.predict_grasp(mug, contact).params
+    res = engine.refine(mug, contact, params, cfg=RefineConfig(steps=3, mode="global"))
+    assert res.trajectory is not None and res.trajectory.num_steps == 3
+    assert res.active_blocks.all()  # global: every block is optimised
+    explicit = engine.refine(mug, contact, params, steps=2, mode="pap", cfg=RefineConfig(steps=3, mode="global"))
+    assert explicit.trajectory is not None and explicit.trajectory.num_steps == 2  # explicit arguments win
+    default = engine.refine(mug, contact, params, steps=1)
+    assert default.trajectory is not None and default.trajectory.num_steps == 1
