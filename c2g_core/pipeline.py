@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from jaxtyping import Float
 
+from c2g_core.assets import DEFAULT_CHECKPOINT_DIR
 from c2g_core.geometry.objects import ObjectMesh
 from c2g_core.geometry.sdf import SdfGrid, build_sdf_grid
 from c2g_core.hand.mano import default_hand
@@ -29,8 +30,7 @@ from c2g_core.structs import GraspResult, HandParams
 
 log = logging.getLogger(__name__)
 
-ASSETS = Path(__file__).resolve().parents[1] / "assets"
-DEFAULT_CHECKPOINT_DIR = ASSETS / "checkpoints"
+
 CHECKPOINT_FILES = {"contact": "contact_cvae.safetensors", "grasp": "graspnet.safetensors",
                     "param2mesh": "param2mesh.safetensors"}  # fmt: skip
 
@@ -92,7 +92,7 @@ class GraspEngine:
     def from_pretrained(cls, checkpoint_dir: str | Path | None = None, hand: HandModel | None = None) -> GraspEngine:
         """Load the shipped weights (``assets/checkpoints``) or those in ``checkpoint_dir``, with the default hand
         unless ``hand`` is given."""
-        from c2g_core.train.checkpoint import load_model
+        from c2g_core.checkpoint import load_model
 
         directory = Path(checkpoint_dir) if checkpoint_dir is not None else DEFAULT_CHECKPOINT_DIR
         missing = [f for k, f in CHECKPOINT_FILES.items() if k != "param2mesh" and not (directory / f).is_file()]
@@ -253,7 +253,8 @@ class GraspEngine:
         pred = self.predict_grasp(obj, contact)
         timings["graspnet_s"] = time.perf_counter() - t
         t = time.perf_counter()
-        res = self.refine(obj, contact, pred.params, record=False, cfg=_with_overrides(cfg, mode, steps), on_step=on_step)
+        cfg = _with_overrides(cfg, mode, steps)
+        res = self.refine(obj, contact, pred.params, record=False, cfg=cfg, on_step=on_step)
         timings["refine_s"] = time.perf_counter() - t
         verts = self.hand_vertices(res.params)
         p = res.params.to_numpy()

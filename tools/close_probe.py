@@ -22,9 +22,9 @@ import torch
 import trimesh
 
 from c2g_core.data import synth
+from c2g_core.evaluation import EvalConfig, Row, RowContext, register_row, run_eval
 from c2g_core.hand.anatomy import anatomical_angles
 from c2g_core.pipeline import GraspEngine
-from c2g_core.scripts import evaluate
 from c2g_core.structs import HandParams
 
 # (row name, source row, CloseConfig overrides)
@@ -45,13 +45,13 @@ def close_hands(
     """Close the fingers of absolute-pose hands on one object, once per config (one SDF grid for all)."""
     hand = engine.hand
     ocfg = synth.OptimConfig()
-    sdf = synth.object_sdf(trimesh.Trimesh(mesh.vertices, mesh.faces, process=False), ocfg)
+    sdf = _sdf(mesh.name, mesh)
     points = torch.tensor(np.array(mesh.points[: ocfg.inside_points], dtype=np.float32))  # unused by the close step
-    ev = synth._Evaluator(hand, _context(hand), sdf, points, ocfg)
+    energy = synth.GraspEnergy(hand, _context(hand), sdf, points, ocfg)
     angles = anatomical_angles(params.hand_pose.float(), hand.joint_frames).reshape(-1, 45)
     x = torch.cat([params.transl.float(), params.global_orient.float(), angles], dim=1)
     with torch.no_grad():
-        return [HandParams(*ev.pose(synth.close_fingers(ev, x, cfg))) for cfg in cfgs]
+        return [HandParams(*energy.pose(synth.close_fingers(energy, x, cfg))) for cfg in cfgs]
 
 
 @functools.cache
@@ -59,21 +59,22 @@ def _context(hand) -> synth.HandContext:
     return synth.hand_context(hand)
 
 
-def _generate_rows(engine: GraspEngine, obj: evaluate.EvalObject, cfg: evaluate.EvalConfig):
-    out = _BASE_GENERATE_ROWS(engine, obj, cfg)
-    by_row = {g.row: g for g in out}
-    for source in dict.fromkeys(src for _, src, _ in VARIANTS):
-        g = by_row[source]
-        params = HandParams.from_numpy(g.params["global_orient"], g.params["hand_pose"], g.params["transl"])
-        variants = [(name, synth.CloseConfig(**kw)) for name, src, kw in VARIANTS if src == source]
-        closed = close_hands(engine, obj.mesh, params, [c for _, c in variants])
-        for (name, _), hands in zip(variants, closed):
-            p = {k: np.asarray(v, dtype=np.float32) for k, v in hands.to_numpy().items()}
-            out.append(evaluate.RowGrasps(name, obj.name, engine.hand_vertices(hands).astype(np.float32), p))
-    return out
+@functools.lru_cache(maxsize=4)
+def _sdf(name: str, mesh) -> object:
+    return synth.object_sdf(trimesh.Trimesh(mesh.vertices, mesh.faces, process=False), synth.OptimConfig())
 
 
-_BASE_GENERATE_ROWS = evaluate.generate_rows
+def _register(name: str, source: str, overrides: dict[str, float], order: float) -> str:
+    """Register one close variant as an evaluation row; returns its key."""
+
+    def make(ctx: RowContext) -> HandParams:
+        params = ctx.refined("pap") if source == "Ours" else ctx.prediction.params
+        return close_hands(ctx.engine, ctx.obj.mesh, params, [synth.CloseConfig(**overrides)])[0]
+
+    key = name.lower().replace(" ", "-").replace(",", "").replace("/", "")
+    register_row(Row(key, name, f"{source}, then the synthesiser's close-until-contact step {overrides or ''}.",
+                     make, order, in_paper=False))  # fmt: skip
+    return key
 
 
 def main() -> None:
@@ -83,14 +84,13 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2, help="simulation processes (default: 2)")
     ap.add_argument("--checkpoint", type=Path, default=None, help="weights folder (default: the shipped ones)")
     ap.add_argument("--out", type=Path, default=Path("out/close_probe"), help="output folder (results.json, ...)")
+    ap.add_argument("--robust-runs", type=int, default=8, help="perturbed simulations per grasp (0: the single run)")
     args = ap.parse_args()
-    for name, _, _ in VARIANTS:  # the extra rows are summarised like the paper's
-        evaluate.ROW_NAMES[name] = name
-    evaluate.generate_rows = _generate_rows
-    cfg = evaluate.EvalConfig(objects=tuple(args.objects), grasps_per_object=args.grasps_per_object,
-                              rows=("wo-pap", "pap"), workers=args.workers, checkpoint=args.checkpoint,
-                              out=args.out)  # fmt: skip
-    results = evaluate.run_eval(cfg)
+    keys = [_register(name, source, kw, 10 + i) for i, (name, source, kw) in enumerate(VARIANTS)]
+    cfg = EvalConfig(objects=tuple(args.objects), grasps_per_object=args.grasps_per_object,
+                     rows=("wo-pap", "pap", *keys), workers=args.workers, checkpoint=args.checkpoint, out=args.out,
+                     robust_runs=args.robust_runs)  # fmt: skip
+    results = run_eval(cfg).to_dict()
     print("| row | Dep (cm) | Vol (cm³) | SD (cm) | CR (%) | GSR (%) |\n|---|---:|---:|---:|---:|---:|")
     for name, r in results["rows"].items():
         print(

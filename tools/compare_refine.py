@@ -17,9 +17,9 @@ import dataclasses
 import json
 from pathlib import Path
 
+from c2g_core.evaluation import EvalConfig, run_eval
 from c2g_core.pipeline import GraspEngine
 from c2g_core.refine import RefineConfig, refine_preset
-from c2g_core.scripts.evaluate import EvalConfig, run_eval
 
 # Each variant pins its learning rate, so the table does not move when the default does (it was 2e-4, the paper's,
 # when the README tables were measured; it is now 2e-3).
@@ -69,7 +69,7 @@ def main() -> None:
         runs[name] = dataclasses.replace(base, rows=rows, refine=ref, out=args.out / f"variant_{i}")
     table = {}
     for name, cfg in runs.items():
-        row = next(iter(run_eval(cfg, engine)["rows"].values()))
+        row = next(iter(run_eval(cfg, engine).to_dict()["rows"].values()))
         table[name] = row
         print(f"{name}: vol {row['vol_cm3']:.2f} cm³, GSR {row['gsr_pct']:.1f} %", flush=True)
     lines = ["| refinement | Dep (cm) | Vol (cm³) | Vol filled (cm³) | SD (cm) | CR (%) | GSR (%) |",

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from c2g_core.scripts.evaluate import ROW_NAMES
+from c2g_core.evaluation import row_names
 
 
 def main() -> None:
@@ -31,7 +31,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     args = ap.parse_args()
     args.b = args.b or (args.a if args.against else "pap")
-    args.a, args.b = (ROW_NAMES.get(k, k) for k in (args.a, args.b))  # row keys or the table's names
+    args.a, args.b = (row_names().get(k, k) for k in (args.a, args.b))  # row keys or the table's names
     files = {"a": args.results, "b": args.against or args.results}
     val = {}
     for side, key in (("a", args.a), ("b", args.b)):

@@ -23,11 +23,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from c2g_core.evaluation import EvalConfig, resolve_objects
 from c2g_core.hand import default_hand
 from c2g_core.losses.grip import grip_loss
 from c2g_core.metrics.success import MAX_SD_CM, MAX_VOL_CM3
 from c2g_core.refine.ranking import GraspScores, rank_grasps
-from c2g_core.scripts.evaluate import EvalConfig, resolve_objects
 
 
 def kept_success(groups: list[np.ndarray], success: np.ndarray, order, k: int) -> float:

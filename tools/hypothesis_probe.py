@@ -17,11 +17,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from c2g_core.evaluation import EvalConfig, Row, RowContext, register_row, run_eval
 from c2g_core.networks.graspnet import take_hands
 from c2g_core.pipeline import GraspEngine, GraspPrediction
-from c2g_core.scripts import evaluate
-
-_BASE_GENERATE_ROWS = evaluate.generate_rows
 
 
 def _hypotheses(engine: GraspEngine, obj, contact: np.ndarray) -> list[GraspPrediction]:
@@ -35,18 +33,16 @@ def _hypotheses(engine: GraspEngine, obj, contact: np.ndarray) -> list[GraspPred
     return [GraspPrediction(params=h.params, vertices=h.vertices.numpy()) for h in hands]
 
 
-def _generate_rows(engine: GraspEngine, obj: evaluate.EvalObject, cfg: evaluate.EvalConfig):
-    out = _BASE_GENERATE_ROWS(engine, obj, cfg)
-    contact = engine.decode_contact(
-        obj.mesh, engine.sample_latents(cfg.grasps_per_object, evaluate.object_seed(cfg.seed, obj.name))
-    )  # the maps of the base rows (same seed)
-    for m, pred in enumerate(_hypotheses(engine, obj.mesh, contact)):
-        res = engine.refine(obj.mesh, contact, pred.params, mode="pap", steps=cfg.refine.steps, record=False,
-                            cfg=cfg.refine)  # fmt: skip
-        p = {k: np.asarray(v, dtype=np.float32) for k, v in res.params.to_numpy().items()}
-        verts = engine.hand_vertices(res.params).astype(np.float32)
-        out.append(evaluate.RowGrasps(f"hypothesis {m}", obj.name, verts, p))
-    return out
+def _register(m: int) -> str:
+    """Register hypothesis ``m`` of the engine's GraspNet, refined by PAP, as an evaluation row; returns its key."""
+
+    def make(ctx: RowContext):
+        pred = _hypotheses(ctx.engine, ctx.obj.mesh, ctx.contact)[m]  # the maps of the base rows (same seed)
+        return ctx.refine(ctx.contact, pred.params, "pap")
+
+    register_row(Row(f"hypothesis-{m}", f"hypothesis {m}", f"GraspNet's hypothesis {m} for each sampled map, then PAP.",
+                     make, 10 + m, in_paper=False))  # fmt: skip
+    return f"hypothesis-{m}"
 
 
 def main() -> None:
@@ -61,12 +57,10 @@ def main() -> None:
     m = engine.graspnet.cfg.hypotheses
     if m < 2:
         raise SystemExit(f"{args.checkpoint}: GraspNet has {m} hypothesis; train one with --model.hypotheses M > 1")
-    for i in range(m):
-        evaluate.ROW_NAMES[f"hypothesis {i}"] = f"hypothesis {i}"
-    evaluate.generate_rows = _generate_rows
-    cfg = evaluate.EvalConfig(objects=tuple(args.objects), grasps_per_object=args.grasps_per_object, rows=("pap",),
-                              workers=args.workers, checkpoint=args.checkpoint, out=args.out)  # fmt: skip
-    results = evaluate.run_eval(cfg, engine)
+    keys = [_register(i) for i in range(m)]
+    cfg = EvalConfig(objects=tuple(args.objects), grasps_per_object=args.grasps_per_object, rows=("pap", *keys),
+                     workers=args.workers, checkpoint=args.checkpoint, out=args.out)  # fmt: skip
+    results = run_eval(cfg, engine).to_dict()
     print("| row | Dep (cm) | Vol (cm³) | SD (cm) | CR (%) | GSR (%) |\n|---|---:|---:|---:|---:|---:|")
     for name, r in results["rows"].items():
         print(f"| {name} | {r['dep_cm']:.2f} | {r['vol_cm3']:.2f} | {r['sd_mean_cm']:.2f} | {r['cr_pct']:.0f} | "

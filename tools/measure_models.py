@@ -21,13 +21,13 @@ import numpy as np
 import torch
 import tyro
 
+from c2g_core.checkpoint import load_model
 from c2g_core.data.catalog import read_catalog
 from c2g_core.data.datasets import C2GSynthDataset
 from c2g_core.data.objects import make_object_mesh
 from c2g_core.hand import default_hand
 from c2g_core.metrics import grasps_in_contact, measure_penetration
 from c2g_core.pipeline import CHECKPOINT_FILES, DEFAULT_CHECKPOINT_DIR
-from c2g_core.train.checkpoint import load_model
 
 
 @dataclasses.dataclass(frozen=True)

@@ -22,11 +22,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from c2g_core.evaluation import EvalConfig, resolve_objects
 from c2g_core.hand import default_hand
 from c2g_core.metrics import SimConfig, VhacdConfig, measure_penetration, simulation_displacements
 from c2g_core.metrics.robust import PerturbConfig, RobustJob, prepare_or_none, robust_batch
 from c2g_core.metrics.success import MAX_SD_CM, expected_success_rate, robust_success
-from c2g_core.scripts.evaluate import EvalConfig, resolve_objects
 
 SINGLE_RUNS = {
     "canonical": SimConfig(),

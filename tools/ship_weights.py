@@ -18,10 +18,10 @@ import numpy as np
 import torch
 import tyro
 
+from c2g_core.checkpoint import load_checkpoint, load_model, save_checkpoint
 from c2g_core.geometry import load_object
 from c2g_core.hand import default_hand
 from c2g_core.pipeline import CHECKPOINT_FILES
-from c2g_core.train.checkpoint import load_checkpoint, load_model, save_checkpoint
 
 
 @dataclasses.dataclass(frozen=True)

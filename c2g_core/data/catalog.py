@@ -24,6 +24,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from c2g_core.assets import DEFAULT_CATALOG_PATH
+
 from .objects import (
     PYBULLET_NAMED,
     ObjectMeshError,
@@ -43,7 +45,7 @@ SPLITS: tuple[str, ...] = ("train", "val", "test")
 CATALOG_VERSION = 1
 """Version of the JSON layout written by ``write_catalog``."""
 
-DEFAULT_CATALOG_PATH = Path(__file__).resolve().parents[2] / "assets" / "data" / "objects.json"
+
 """Where the shipped catalog lives in a source checkout."""
 
 _NUM_BLOBS = 1000

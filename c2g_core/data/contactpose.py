@@ -1,6 +1,6 @@
 """Reader for ContactPose (Brahmbhatt et al., ECCV 2020): MANO fits + thermal contact → :class:`GraspSample`.
 
-On disk (data.md §2.2): ``<root>/full{P}_{intent}/{object}/`` holds ``annotations.json``, ``mano_fits_15.json`` and
+On disk: ``<root>/full{P}_{intent}/{object}/`` holds ``annotations.json``, ``mano_fits_15.json`` and
 ``{object}.ply`` (object mesh in the object frame, metres, thermal contact in the vertex colours). The reader follows
 the official ContactOpt / Contact2Grasp preprocessing:
 

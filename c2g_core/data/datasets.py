@@ -30,6 +30,7 @@ from typing import Callable
 import numpy as np
 import torch
 
+from c2g_core.assets import DEFAULT_GRASPS_ROOT
 from c2g_core.geometry.contact import compute_contact_map
 from c2g_core.geometry.sampling import sample_surface_points
 from c2g_core.hand.mano import default_hand
@@ -45,7 +46,7 @@ from .objects import ObjectRecipe, make_object_mesh
 
 logger = logging.getLogger(__name__)
 
-DEFAULT_GRASPS_ROOT = Path(__file__).resolve().parents[2] / "assets" / "data" / "grasps"
+
 """Where the committed C2G-Synth shards live in a source checkout."""
 
 CACHE_VERSION = 1

@@ -1,4 +1,4 @@
-"""Grasp energies of the synthesiser (DexGraspNet-style, data.md §3.1, adapted to a CPU and an SDF grid).
+"""Grasp energies of the synthesiser (DexGraspNet-style, adapted to a CPU and an SDF grid).
 
 Every function is pure and returns one value per hand (``(batch,)``); ``total_energy`` weights and sums them.
 Units: metres and radians. Object signed distances come from an :class:`~c2g_core.geometry.SdfGrid` (negative
@@ -104,7 +104,7 @@ def object_inside_hand_energy(
     hand_normals: Float[Tensor, "batch num_verts 3"],
     radius: float = 0.02,
 ) -> Float[Tensor, " batch"]:
-    """Σ relu(−signed distance) of object points inside the hand (nearest-vertex normal test, paper_notes §1.3).
+    """Σ relu(−signed distance) of object points inside the hand (nearest-vertex normal test).
 
     Pass a vertex subsample (with the normals of the full mesh) to keep it cheap. Points farther than
     ``radius`` from the hand are ignored (the normal test means nothing there).

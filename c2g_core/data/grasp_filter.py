@@ -2,7 +2,8 @@
 
 A static hand in a single fixed gravity direction rewards cradles (the object resting on a palm under it), so the
 paper-style SD test (35 steps, gravity −z, peer settings) is paired with direction-free and adversarial checks
-(data.md §8). A candidate is kept when, in this order (cheapest first, the first failure is its reject reason):
+(docs/dataset_card.md). A candidate is kept when, in this order (cheapest first, the first failure is its reject
+reason):
 
 1. ``contact``: the thumb and at least one other part touch the object;
 2. ``cradle``: the palm does not face up under the object (palm normal · +z ≤ ``cradle_max_up``);

@@ -1,6 +1,6 @@
 """Initial hand poses for grasp synthesis: approach directions on the inflated convex hull and pose templates.
 
-DexGraspNet-style initialisation (data.md §3.1), for any MANO-layout :class:`HandModel`:
+DexGraspNet-style initialisation, for any MANO-layout :class:`HandModel`:
 
 * approach points: area-weighted samples on the object's convex hull, spread by farthest-point sampling; the palm
   centre is placed ``distance`` outside the hull along the hull's outward normal;

@@ -86,7 +86,7 @@ PYBULLET_NAMED: tuple[NamedObject, ...] = (
     NamedObject("toy_cylinder", "toys/cylinder.obj", 1.0),
     NamedObject("toy_prism", "toys/prism.obj", 1.0),
 )
-"""The named pybullet_data objects of the catalog (data.md §1.1).
+"""The named pybullet_data objects of the catalog.
 
 The teddy (``teddy2_VHACD_CHs.obj``) is left out: its 15 convex hulls union into four
 disjoint bodies, not one clean volume.
@@ -229,7 +229,7 @@ def _cap_boundary_loops(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
 
 @functools.lru_cache(maxsize=32)
 def _load_repaired_obj(path: str) -> trimesh.Trimesh:
-    """Load a named pybullet_data OBJ as one watertight volume (data.md §1.1).
+    """Load a named pybullet_data OBJ as one watertight volume.
 
     Merges texture-seam vertices, caps open rims (the mug's handle tube), closes each
     component and unions the components with manifold3d. Cached; callers must copy.
@@ -276,7 +276,7 @@ _BLOB_PART_GROWTH = 0.01
 
 @functools.lru_cache(maxsize=64)
 def _load_convex_parts_union(path: str) -> trimesh.Trimesh:
-    """Load a random_urdfs blob as the manifold union of its convex parts (data.md §1.2).
+    """Load a random_urdfs blob as the manifold union of its convex parts.
 
     Each ``o convex_k`` group is rebuilt as the convex hull of its vertices (the groups are
     convex hulls already, a few not exactly closed). Many parts only touch along coplanar

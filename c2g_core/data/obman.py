@@ -1,6 +1,6 @@
 """Reader for ObMan (Hasson et al., CVPR 2019): meta pickles + ShapeNet meshes → :class:`GraspSample`.
 
-On disk (data.md §2.1): ``<root>/<split>/meta/%08d.pkl`` (one dict per rendered image) and the user's
+On disk: ``<root>/<split>/meta/%08d.pkl`` (one dict per rendered image) and the user's
 ``<shapenet_root>/<class_id>/<sample_id>/models/model_normalized.obj``. The meta pickles are read **only** through a
 restricted unpickler that resolves numpy array/scalar reconstruction and a few builtin containers; any other global
 (e.g. ``os.system`` in a tampered file) is refused before anything runs.
@@ -43,7 +43,7 @@ from c2g_core.geometry.contact import compute_contact_map
 from c2g_core.geometry.repair import clean_mesh
 from c2g_core.geometry.rotations import axis_angle_to_matrix
 from c2g_core.geometry.sampling import sample_surface_points
-from c2g_core.hand.mano import RestrictedUnpickler, UnsafePickleError, _numpy_reconstruct
+from c2g_core.hand.mano import RestrictedUnpickler, UnsafePickleError, numpy_reconstruct
 from c2g_core.hand.model import HandModel
 from c2g_core.structs import GraspSample
 
@@ -98,7 +98,7 @@ def _data_global(module: str, name: str):
     """The globals a plain numpy/builtins pickle may use (a narrower list than MANO's: no chumpy, no scipy)."""
     if module in ("numpy.core.multiarray", "numpy._core.multiarray"):
         if name == "_reconstruct":
-            return _numpy_reconstruct()
+            return numpy_reconstruct()
         if name == "scalar":
             return _numpy_scalar()
     if module in ("numpy.core.numeric", "numpy._core.numeric") and name == "_frombuffer":

@@ -1,6 +1,6 @@
 """Grasp synthesis for C2G-Synth: batched energy optimisation with annealing, then close-until-contact.
 
-The recipe follows DexGraspNet (data.md §3.1) tuned for a CPU (data.md §8): per object, ``batch`` hands start
+The recipe follows DexGraspNet, tuned for a CPU (docs/dataset_card.md): per object, ``batch`` hands start
 around the inflated convex hull (:mod:`c2g_core.data.grasp_init`); the state (translation, global axis-angle,
 anatomical joint angles box-clamped to the hand's limits) follows an RMSProp-like gradient step on the energy
 of :mod:`c2g_core.data.energies`, and each proposal is accepted per hand by the Metropolis rule at a
@@ -25,11 +25,10 @@ from torch import Tensor
 from c2g_core.data import energies as en
 from c2g_core.data.grasp_init import TEMPLATE_NAMES, InitConfig, angles_to_pose, initial_hands, template_angles
 from c2g_core.geometry.normals import vertex_normals
-from c2g_core.geometry.rotations import axis_angle_to_matrix
 from c2g_core.geometry.sampling import sample_surface_points
 from c2g_core.geometry.sdf import SdfGrid, build_sdf_grid
 from c2g_core.hand.anatomy import palm_axes
-from c2g_core.hand.lbs import forward_kinematics
+from c2g_core.hand.lbs import MeanShapeSkinning
 from c2g_core.hand.model import HandModel
 from c2g_core.hand.topology import FINGER_PARTS, INDEX, MIDDLE, PALM, PART_JOINTS, RING, THUMB
 
@@ -183,51 +182,17 @@ def object_sdf(mesh: trimesh.Trimesh, cfg: OptimConfig) -> SdfGrid:
     return build_sdf_grid((np.asarray(mesh.vertices), np.asarray(mesh.faces)), resolution=res, padding=0.03)
 
 
-class _PosedHand(NamedTuple):
-    vertices: Tensor  # (B, V, 3)
-    keypoints: Tensor  # (B, 21, 3)
-    sub_normals: Tensor  # (B, S, 3) skinned rest normals of the subsampled vertices (no gradient)
+class GraspEnergy:
+    """Energy (and its gradient) of a batch of hand states on one object.
 
-
-class _FastSkinning:
-    """Mean-shape skinning of a :class:`HandModel` as one matmul (equal to ``hand(...)`` for ``betas=0``)."""
-
-    def __init__(self, hand: HandModel, sub: Tensor):
-        self.hand = hand
-        self.joints = hand.j_regressor @ hand.v_template  # (16, 3)
-        self.sub = sub
-        z = torch.zeros(1, 3)
-        rest = hand(z, torch.zeros(1, 45), transl=z)
-        self.rest_normals = vertex_normals(rest.vertices, hand.faces)[0, sub]  # (S, 3)
-
-    def __call__(self, orient: Tensor, pose: Tensor, transl: Tensor) -> _PosedHand:
-        h = self.hand
-        b = orient.shape[0]
-        rot = axis_angle_to_matrix(torch.cat([orient, pose], dim=1).reshape(b, 16, 3))  # (B, 16, 3, 3)
-        v_posed = h.v_template[None]
-        if h.has_pose_blendshapes:
-            eye = torch.eye(3, dtype=rot.dtype)
-            v_posed = v_posed + ((rot[:, 1:] - eye).reshape(b, -1) @ h.posedirs).reshape(b, -1, 3)
-        g = forward_kinematics(rot, self.joints[None].expand(b, -1, -1), h.parents)  # (B, 16, 4, 4)
-        r = g[..., :3, :3]
-        t = g[..., :3, 3] - (r @ self.joints[..., None])[..., 0]
-        blend = h.weights @ torch.cat([r.reshape(b, 16, 9), t], dim=-1)  # (B, V, 12)
-        rv = blend[..., :9].reshape(b, -1, 3, 3)
-        verts = (rv * v_posed[:, :, None, :]).sum(-1) + blend[..., 9:] + transl[:, None]
-        keypoints = torch.cat([g[..., :3, 3] + transl[:, None], verts[:, h.tip_ids]], dim=1)
-        with torch.no_grad():
-            n = (rv[:, self.sub].detach() @ self.rest_normals[None, :, :, None])[..., 0]
-            n = torch.nn.functional.normalize(n, dim=-1)
-        return _PosedHand(verts, keypoints, n)
-
-
-class _Evaluator:
-    """Energy (and its gradient) of a batch of hand states on one object."""
+    A state is a (B, 51) tensor: translation (3), global axis-angle (3) and the 15 joints' anatomical angles
+    (twist, spread, bend); :meth:`pose` turns it into hand parameters.
+    """
 
     def __init__(self, hand: HandModel, ctx: HandContext, sdf: SdfGrid, obj_points: Tensor, cfg: OptimConfig):
         self.hand, self.ctx, self.sdf, self.obj_points, self.cfg = hand, ctx, sdf, obj_points, cfg
         self.sub = torch.arange(0, hand.num_verts, cfg.inside_vertex_stride)
-        self.skin = _FastSkinning(hand, self.sub)
+        self.skin = MeanShapeSkinning(hand, self.sub)
         lim = hand.joint_limits
         self.lo, self.hi = lim[..., 0], lim[..., 1]
 
@@ -277,14 +242,14 @@ def _draw_contacts(ctx: HandContext, template: Tensor, n: int, gen: torch.Genera
 def optimise_hands(
     hand: HandModel, ctx: HandContext, mesh: trimesh.Trimesh, sdf: SdfGrid, batch: int,
     init_cfg: InitConfig, cfg: OptimConfig, seed: int, on_step=None,
-) -> tuple[_Evaluator, Tensor, Tensor, Tensor, float]:
+) -> tuple[GraspEnergy, Tensor, Tensor, Tensor, float]:
     """Run the annealed optimisation; returns the evaluator, states (B, 51), contacts, templates, acceptance."""
     rng = np.random.default_rng(seed)
     gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
     init = initial_hands(hand, mesh, batch, init_cfg, rng)
     pts = sample_surface_points(np.asarray(mesh.vertices), np.asarray(mesh.faces), cfg.inside_points,
                                 seed=int(rng.integers(2**31 - 1))).points
-    ev = _Evaluator(hand, ctx, sdf, torch.as_tensor(pts, dtype=torch.float32), cfg)
+    ev = GraspEnergy(hand, ctx, sdf, torch.as_tensor(pts, dtype=torch.float32), cfg)
     x = ev.clamp(torch.cat([init.transl, init.global_orient, init.angles.reshape(batch, 45)], dim=1))
     template = init.template
     contacts = _draw_contacts(ctx, template, cfg.num_contacts, gen)
@@ -325,7 +290,7 @@ def touching_parts(vsdf: Tensor, ctx: HandContext, touch_dist: float) -> Tensor:
     return _part_min_sdf(vsdf, ctx.part_masks) < touch_dist
 
 
-def close_fingers(ev: _Evaluator, x: Tensor, cfg: CloseConfig) -> Tensor:
+def close_fingers(ev: GraspEnergy, x: Tensor, cfg: CloseConfig) -> Tensor:
     """Bend each finger until it touches the surface, revert penetration, squeeze by at most ``cfg.squeeze``."""
     masks = ev.ctx.part_masks[list(FINGER_PARTS)]  # (5, V)
     bend_idx = torch.zeros(5, 45)

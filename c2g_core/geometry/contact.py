@@ -1,4 +1,4 @@
-"""Contact maps from hand–object distances (paper_notes §1.2).
+"""Contact maps from hand–object distances (the paper's normalised distance, 1 − tanh(100 d)).
 
 Contact2Grasp's "normalised distance" contact: with ``d`` the distance from an object point to its
 nearest hand vertex, ``C = 1 - 2 (sigmoid(2 d_cm) - 0.5) = 1 - tanh(d_cm)``, ``d_cm = 100 d``.

@@ -1,4 +1,4 @@
-"""The paper's "object point inside the hand" test (paper_notes §1.3).
+"""The paper's "object point inside the hand" test.
 
 For each object point ``o`` take its nearest hand vertex ``v`` and that vertex's outward normal
 ``n``. The point is interior iff ``(v - o) · n > 0``. The signed distance is

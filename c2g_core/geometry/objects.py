@@ -26,12 +26,13 @@ import numpy as np
 import trimesh
 from jaxtyping import Float, Int
 
+from c2g_core.assets import BUNDLED_OBJECTS_DIR
 from c2g_core.geometry.repair import clean_mesh, decimate_mesh, repair_mesh
 from c2g_core.geometry.sampling import sample_surface_points
 
 logger = logging.getLogger(__name__)
 
-BUNDLED_OBJECTS_DIR = Path(__file__).resolve().parents[2] / "assets" / "objects"
+
 """Folder of the objects shipped with c2g (``<repo>/assets/objects``)."""
 
 SUPPORTED_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb")

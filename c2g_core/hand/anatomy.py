@@ -28,7 +28,7 @@ from c2g_core.hand.topology import (
     TIP_ORDER,
 )
 
-# Default limits (degrees), hand_model.md §3, per joint kind (twist, spread, bend) as (lo, hi). Twist and spread of
+# Default limits (degrees), per joint kind (twist, spread, bend) as (lo, hi). Twist and spread of
 # the hinge joints allow ±8° (the document suggests ±3°) so MANO-convention flexion about +z, a few degrees off the
 # anatomical bend axis of a splayed finger, is not penalised.
 _FINGER_MCP_SPREAD = {1: 20.0, 4: 15.0, 10: 15.0, 7: 25.0}
@@ -84,7 +84,7 @@ def joint_frames_from_rest(joints: np.ndarray, tips: np.ndarray | None = None) -
 
 
 def default_joint_limits() -> np.ndarray:
-    """(15, 3, 2) limits in radians for (twist, spread, bend) of joints 1..15, hand_model.md §3."""
+    """(15, 3, 2) limits in radians for (twist, spread, bend) of joints 1..15."""
     lim = np.zeros((15, 3, 2))
     for j in range(1, NUM_JOINTS):
         part = JOINT_PART[j]

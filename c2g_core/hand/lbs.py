@@ -8,10 +8,14 @@ kinematic chain is composed one tree level at a time (three products for MANO's 
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import torch
 from jaxtyping import Float
 from torch import Tensor
 
+from c2g_core.geometry.normals import vertex_normals
+from c2g_core.geometry.rotations import axis_angle_to_matrix
 from c2g_core.hand.topology import kinematic_levels
 
 
@@ -168,3 +172,55 @@ class _BlendSkin(torch.autograd.Function):
         if ctx.needs_input_grad[1]:
             grad_verts = torch.stack([(grad * t[:, k]).sum(1) for k in range(3)], dim=1)
         return grad_cols, grad_verts, None
+
+
+class PosedSubset(NamedTuple):
+    """What :class:`MeanShapeSkinning` returns."""
+
+    vertices: Tensor
+    """(B, V, 3) posed vertices."""
+    keypoints: Tensor
+    """(B, 21, 3) the 16 joints and the 5 fingertips."""
+    sub_normals: Tensor
+    """(B, S, 3) skinned rest normals of the subset ``sub`` of vertices (no gradient)."""
+
+
+class MeanShapeSkinning:
+    """Mean-shape skinning of a hand model as one matmul per batch (equal to ``hand(...)`` for ``betas = 0``).
+
+    Faster than the general layer where the shape never changes (grasp synthesis): the rest joints are regressed
+    once, and the skinned normals of a vertex subset come for free from the blended rotations.
+
+    Args:
+        hand: A :class:`~c2g_core.hand.model.HandModel`.
+        sub: Indices of the vertices whose skinned rest normals are wanted.
+    """
+
+    def __init__(self, hand, sub: Tensor):
+        self.hand = hand
+        self.joints = hand.j_regressor @ hand.v_template  # (16, 3)
+        self.sub = sub
+        z = torch.zeros(1, 3)
+        rest = hand(z, torch.zeros(1, 45), transl=z)
+        self.rest_normals = vertex_normals(rest.vertices, hand.faces)[0, sub]  # (S, 3)
+
+    def __call__(self, orient: Tensor, pose: Tensor, transl: Tensor) -> PosedSubset:
+        """Pose the hand: global axis-angle (B, 3), absolute articulation (B, 45) and translation (B, 3)."""
+        h = self.hand
+        b = orient.shape[0]
+        rot = axis_angle_to_matrix(torch.cat([orient, pose], dim=1).reshape(b, 16, 3))  # (B, 16, 3, 3)
+        v_posed = h.v_template[None]
+        if h.has_pose_blendshapes:
+            eye = torch.eye(3, dtype=rot.dtype)
+            v_posed = v_posed + ((rot[:, 1:] - eye).reshape(b, -1) @ h.posedirs).reshape(b, -1, 3)
+        g = forward_kinematics(rot, self.joints[None].expand(b, -1, -1), h.parents)  # (B, 16, 4, 4)
+        r = g[..., :3, :3]
+        t = g[..., :3, 3] - (r @ self.joints[..., None])[..., 0]
+        blend = h.weights @ torch.cat([r.reshape(b, 16, 9), t], dim=-1)  # (B, V, 12)
+        rv = blend[..., :9].reshape(b, -1, 3, 3)
+        verts = (rv * v_posed[:, :, None, :]).sum(-1) + blend[..., 9:] + transl[:, None]
+        keypoints = torch.cat([g[..., :3, 3] + transl[:, None], verts[:, h.tip_ids]], dim=1)
+        with torch.no_grad():
+            n = (rv[:, self.sub].detach() @ self.rest_normals[None, :, :, None])[..., 0]
+            n = torch.nn.functional.normalize(n, dim=-1)
+        return PosedSubset(verts, keypoints, n)

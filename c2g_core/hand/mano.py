@@ -13,10 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from c2g_core.assets import DEFAULT_HAND_PATH
 from c2g_core.hand.model import REQUIRED_KEYS, HandModel
-
-_ASSETS = Path(__file__).resolve().parents[2] / "assets"
-DEFAULT_HAND_PATH = _ASSETS / "hand" / "default_hand.npz"
 
 
 class UnsafePickleError(pickle.UnpicklingError):
@@ -57,7 +55,9 @@ class _Csc(_Placeholder):
     kind = "scipy.csc"
 
 
-def _numpy_reconstruct():
+def numpy_reconstruct():
+    """numpy's array-unpickling helper ``_reconstruct`` (the one function a restricted unpickler of numpy arrays
+    must allow), from wherever this numpy version keeps it."""
     try:
         from numpy._core.multiarray import _reconstruct
     except ImportError:  # numpy < 2
@@ -67,7 +67,7 @@ def _numpy_reconstruct():
 
 def _allowed_global(module: str, name: str):
     if module in ("numpy.core.multiarray", "numpy._core.multiarray") and name == "_reconstruct":
-        return _numpy_reconstruct()
+        return numpy_reconstruct()
     if module == "numpy" and name == "ndarray":
         return np.ndarray
     if module == "numpy" and name == "dtype":

@@ -1,4 +1,4 @@
-"""Contact-map losses of the ContactCVAE (paper Eq. 1–2, paper_notes §2.2), per sample."""
+"""Contact-map losses of the ContactCVAE (paper Eq. 1–2), per sample."""
 
 from __future__ import annotations
 

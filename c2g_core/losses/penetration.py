@@ -1,4 +1,4 @@
-"""Penetration loss: object points inside the hand (paper L_ptr, paper_notes §3, §9 item 11), per sample."""
+"""Penetration loss: object points inside the hand (the paper's L_ptr), per sample."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Contact rate: the share of grasps touching the object (paper_notes §5.3, GraspTTA).
+"""Contact rate: the share of grasps touching the object (GraspTTA's definition).
 
 A grasp is in contact iff any hand vertex is inside the object or within ``threshold_m`` (5 mm) of
 its surface, i.e. iff the smallest signed distance (negative inside; exact distance,

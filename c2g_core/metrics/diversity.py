@@ -1,4 +1,4 @@
-"""Grasp diversity "Div (cm)" (paper_notes §5.6; the paper gives no code, so the definition is ours).
+"""Grasp diversity "Div (cm)" (the paper gives no code, so the definition is ours).
 
 For the ``K`` grasps of one object, with hand vertices ``v_k ∈ R^{V×3}``:
 

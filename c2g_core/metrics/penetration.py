@@ -1,4 +1,4 @@
-"""Hand–object penetration volume and depth, as the peer code measures them (paper_notes §5.1–5.2).
+"""Hand–object penetration volume and depth, as the peer code measures them.
 
 * **Volume** (GraspTTA / ObMan ``intersect_vox``): voxelise the object with trimesh at ``pitch``
   (0.5 cm), take the voxel centres, count those inside the closed hand mesh and multiply by

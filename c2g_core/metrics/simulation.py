@@ -1,6 +1,6 @@
-"""Simulation displacement (SD) of the object held by a static hand, in pybullet (paper_notes §5.4).
+"""Simulation displacement (SD) of the object held by a static hand, in pybullet (the paper's SD metric).
 
-The peer setting (obman_train / GraspTTA ``simulate.py``, data.md §5.1): a DIRECT client, 150
+The peer setting (obman_train / GraspTTA ``simulate.py``): a DIRECT client, 150
 solver iterations, ``dt = 1/240 s``, 35 steps (≈0.146 s; a free object falls ≈10.4 cm). The
 *hand* is a static exact concave triangle mesh (``GEOM_FORCE_CONCAVE_TRIMESH``, mass 0, friction
 3, restitution 0). The *object* is a V-HACD decomposition (pybullet's embedded V-HACD), 1 kg,
@@ -12,7 +12,7 @@ Differences from the peer code, all switchable in ``SimConfig``:
 
 * ``crop_hand_faces_m`` (default 1 cm) drops hand triangles none of whose vertices is within that
   distance of the object surface (or inside it). Contact cost is dominated by hull vertices against
-  nearby concave triangles, so this speeds the test up several-fold (data.md §4.3) and changes
+  nearby concave triangles, so this speeds the test up several-fold and changes
   nothing while the object moves less than the crop distance; an object that slides further can
   miss far hand triangles, which only matters for displacements well above the 2 cm success bar.
   ``None`` keeps the whole hand.

@@ -1,4 +1,4 @@
-"""Grasp success and the grasp success rate GSR (paper_notes §5.5).
+"""Grasp success and the grasp success rate GSR (the paper's GSR).
 
 A grasp succeeds iff its penetration volume is below ``max_vol_cm3`` (5 cm³) and its simulation
 displacement below ``max_sd_cm`` (2 cm), the Contact2Grasp paper's definition (contact is not

@@ -52,7 +52,7 @@ class GraspLossWeights:
 
 @dataclasses.dataclass(frozen=True)
 class GraspNetConfig:
-    """Architecture and loss of :class:`GraspNet` (defaults: the paper where it says, paper_notes §10 otherwise)."""
+    """Architecture and loss of :class:`GraspNet` (defaults: the paper where it says, the official code otherwise)."""
 
     encoder: PointNetEncoderConfig = PointNetEncoderConfig(in_channels=4, input_transform=True, feature_transform=True)
     """PointNet on (xyz, contact)."""

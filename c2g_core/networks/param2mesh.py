@@ -1,4 +1,4 @@
-"""Param2Mesh: the paper's end-to-end CVAE baseline over hand parameters (paper_notes §8)."""
+"""Param2Mesh: the paper's end-to-end CVAE baseline over hand parameters (the paper's ablation, Table 2)."""
 
 from __future__ import annotations
 

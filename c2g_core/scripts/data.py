@@ -27,7 +27,7 @@ from c2g_core.data.synth import OptimConfig
 from c2g_core.data.synth_run import SynthConfig
 
 SYNTH_PRESETS: dict[str, tuple[str, SynthConfig]] = {
-    "default": ("Production settings of C2G-Synth (data.md §8 lessons).", SynthConfig()),
+    "default": ("Production settings of C2G-Synth (docs/dataset_card.md).", SynthConfig()),
     "smoke": (
         "Tiny run for tests: 4 hands, 30 steps, 1 round, loose filter, in-process.",
         SynthConfig(

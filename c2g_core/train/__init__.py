@@ -1,16 +1,16 @@
 """Training: configs and presets, augmentation, checkpoints (safetensors + YAML) and the trainer."""
 
+from c2g_core.checkpoint import Checkpoint as Checkpoint
+from c2g_core.checkpoint import NonFiniteCheckpointError as NonFiniteCheckpointError
+from c2g_core.checkpoint import UnsafeCheckpointError as UnsafeCheckpointError
+from c2g_core.checkpoint import latest_checkpoint as latest_checkpoint
+from c2g_core.checkpoint import load_checkpoint as load_checkpoint
+from c2g_core.checkpoint import load_model as load_model
+from c2g_core.checkpoint import save_checkpoint as save_checkpoint
 from c2g_core.train.augment import AugmentConfig as AugmentConfig
 from c2g_core.train.augment import augment_batch as augment_batch
 from c2g_core.train.augment import transform_grasps as transform_grasps
 from c2g_core.train.augment import wrist_position as wrist_position
-from c2g_core.train.checkpoint import Checkpoint as Checkpoint
-from c2g_core.train.checkpoint import NonFiniteCheckpointError as NonFiniteCheckpointError
-from c2g_core.train.checkpoint import UnsafeCheckpointError as UnsafeCheckpointError
-from c2g_core.train.checkpoint import latest_checkpoint as latest_checkpoint
-from c2g_core.train.checkpoint import load_checkpoint as load_checkpoint
-from c2g_core.train.checkpoint import load_model as load_model
-from c2g_core.train.checkpoint import save_checkpoint as save_checkpoint
 from c2g_core.train.config import ContactTrainConfig as ContactTrainConfig
 from c2g_core.train.config import GraspTrainConfig as GraspTrainConfig
 from c2g_core.train.config import Param2MeshTrainConfig as Param2MeshTrainConfig

@@ -8,12 +8,12 @@ import torch
 from torch import nn
 from torch.utils.data import Dataset
 
+from c2g_core.checkpoint import load_model
 from c2g_core.hand import default_hand, load_mano
 from c2g_core.hand.model import HandModel
 from c2g_core.networks.contact_cvae import ContactCVAE
 from c2g_core.networks.graspnet import GraspNet
 from c2g_core.networks.param2mesh import Param2Mesh
-from c2g_core.train.checkpoint import load_model
 from c2g_core.train.config import AnyTrainConfig, ContactTrainConfig, GraspTrainConfig, Param2MeshTrainConfig
 from c2g_core.train.synthetic import SyntheticGraspDataset
 from c2g_core.train.trainer import Trainer, TrainResult

@@ -21,9 +21,9 @@ import torch
 from torch import Tensor, nn
 from torch.utils.data import DataLoader, Dataset, default_collate
 
+from c2g_core import checkpoint as ckpt
 from c2g_core.losses.total import total_loss
 from c2g_core.structs import GraspSample
-from c2g_core.train import checkpoint as ckpt
 from c2g_core.train.augment import augment_batch, wrist_position
 from c2g_core.train.config import AnyTrainConfig, GraspTrainConfig, TrainerConfig
 

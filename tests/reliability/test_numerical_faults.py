@@ -13,8 +13,8 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from c2g_core import checkpoint as ckpt
 from c2g_core.structs import GraspSample
-from c2g_core.train import checkpoint as ckpt
 from c2g_core.train.presets import CONTACT_PRESETS
 from c2g_core.train.run import train
 from c2g_core.train.synthetic import SyntheticGraspDataset

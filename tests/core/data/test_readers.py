@@ -1,4 +1,4 @@
-"""End-to-end tests of the ObMan and ContactPose readers on tiny fixtures in the exact on-disk formats (data.md §2).
+"""End-to-end tests of the ObMan and ContactPose readers on tiny fixtures in the exact on-disk formats.
 
 "MANO" here is the embedded default hand's arrays written as a MANO-format npz, with a random orthonormal PCA basis,
 a non-zero ``hands_mean`` and non-zero shape blend shapes so that every convention is exercised.

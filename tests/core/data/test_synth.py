@@ -18,11 +18,12 @@ from c2g_core.data import synth_run
 from c2g_core.data.catalog import read_catalog, read_catalog_entries
 from c2g_core.data.grasp_export import export_split
 from c2g_core.data.grasp_init import InitConfig, angles_to_pose, hand_frame, initial_hands
-from c2g_core.data.synth import OptimConfig, _FastSkinning, hand_context, label_grasp_types
+from c2g_core.data.synth import OptimConfig, hand_context, label_grasp_types
 from c2g_core.geometry.normals import vertex_normals
 from c2g_core.geometry.rotations import axis_angle_to_matrix
 from c2g_core.geometry.sdf import build_sdf_grid
 from c2g_core.hand import anatomy, default_hand
+from c2g_core.hand.lbs import MeanShapeSkinning
 from c2g_core.scripts.data import SYNTH_PRESETS
 
 
@@ -108,7 +109,7 @@ def test_fast_skinning_matches_hand_model(hand) -> None:
     orient, transl = torch.randn(3, 3, generator=g), torch.randn(3, 3, generator=g)
     pose = 0.3 * torch.randn(3, 45, generator=g)
     ref = hand(orient, pose, transl=transl)
-    fast = _FastSkinning(hand, torch.arange(0, hand.num_verts, 4))(orient, pose, transl)
+    fast = MeanShapeSkinning(hand, torch.arange(0, hand.num_verts, 4))(orient, pose, transl)
     torch.testing.assert_close(fast.vertices, ref.vertices, atol=1e-5, rtol=0)
     torch.testing.assert_close(fast.keypoints, ref.keypoints, atol=1e-5, rtol=0)
 

@@ -50,7 +50,7 @@ def test_every_bundled_object_loads_watertight_in_metres(name: str) -> None:
 def test_mug_volume_and_bare_name_resolution() -> None:
     a, b = load_object("mug"), load_object("mug.obj")
     assert a.source_path == b.source_path
-    assert abs(a.trimesh().volume * 1e6 - 227.0) < 2.0  # cm^3, data.md §1.1
+    assert abs(a.trimesh().volume * 1e6 - 227.0) < 2.0  # cm^3, the duck of pybullet_data
     assert a.name == "mug"
 
 

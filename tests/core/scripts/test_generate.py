@@ -11,10 +11,10 @@ import numpy as np
 import torch
 import trimesh
 
+from c2g_core.checkpoint import save_checkpoint
 from c2g_core.geometry import load_object
 from c2g_core.hand import default_hand
 from c2g_core.networks import ContactCVAE, ContactCVAEConfig, GraspNet, GraspNetConfig
-from c2g_core.train.checkpoint import save_checkpoint
 from tests.core.test_pipeline import tiny_encoder
 
 

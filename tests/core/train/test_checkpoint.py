@@ -5,8 +5,8 @@ import pytest
 import torch
 import yaml
 
+from c2g_core import checkpoint as ckpt
 from c2g_core.networks.contact_cvae import ContactCVAE
-from c2g_core.train import checkpoint as ckpt
 from c2g_core.train.presets import CONTACT_PRESETS, GRASP_PRESETS
 from tests.core.shared_hand import cached_default_hand
 

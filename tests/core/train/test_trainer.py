@@ -5,8 +5,8 @@ import sys
 import pytest
 import torch
 
+from c2g_core import checkpoint as ckpt
 from c2g_core.networks.contact_cvae import ContactCVAE
-from c2g_core.train import checkpoint as ckpt
 from c2g_core.train.config import TrainerConfig
 from c2g_core.train.presets import CONTACT_PRESETS, GRASP_PRESETS, PARAM2MESH_PRESETS
 from c2g_core.train.run import train

@@ -12,29 +12,39 @@ import pytest
 import torch
 import trimesh
 
+from c2g_core.checkpoint import save_checkpoint
 from c2g_core.data.catalog import read_catalog
 from c2g_core.data.grasp_store import GRASP_COLUMNS, shard_path, write_npz_atomic
+from c2g_core.evaluation import (
+    PAPER_ROWS,
+    EvalConfig,
+    Row,
+    register_row,
+    registered_rows,
+    resolve_objects,
+    row_names,
+)
+from c2g_core.evaluation import run_eval as _run_eval
+from c2g_core.evaluation.config import DEFAULT_CATALOG
+from c2g_core.evaluation.report import PAPER_TABLE1, PAPER_TABLE2, embed_2d
+from c2g_core.evaluation.rows import object_seed
 from c2g_core.geometry import load_object
 from c2g_core.hand import default_hand
 from c2g_core.networks import Param2Mesh
 from c2g_core.networks.param2mesh import Param2MeshConfig
 from c2g_core.refine import RefineConfig
-from c2g_core.scripts.eval_report import PAPER_TABLE1, PAPER_TABLE2, embed_2d
-from c2g_core.scripts.evaluate import (
-    ALL_ROWS,
-    DEFAULT_CATALOG,
-    EXTRA_ROWS,
-    METRIC_KEYS,
-    ROW_NAMES,
-    EvalConfig,
-    resolve_objects,
-    run_eval,
-)
-from c2g_core.train.checkpoint import save_checkpoint
 from tests.core.scripts.test_generate import write_tiny_checkpoints
 from tests.core.test_pipeline import tiny_encoder
 
 pytest.importorskip("pybullet")
+
+METRIC_KEYS = ("dep_cm", "vol_cm3", "sd_mean_cm", "sd_std_cm", "cr_pct", "div_cm", "gsr_pct", "egsr_pct", "rgsr_pct")
+ALL_ROWS, ROW_NAMES = PAPER_ROWS, row_names()
+
+
+def run_eval(cfg):
+    """The results in their results.json form."""
+    return _run_eval(cfg).to_dict()
 
 
 def write_tiny_param2mesh(directory) -> None:
@@ -81,7 +91,7 @@ def setup(tmp_path_factory):
     write_export_dir(objects)
     cfg = EvalConfig(objects=(str(objects),), grasps_per_object=2, checkpoint=ckpt, refine=RefineConfig(steps=3),
                      num_points=256, workers=1, progress=False, out=root / "run1", seed=5,
-                     sdf_resolution=24)  # fmt: skip
+                     sdf_resolution=24, robust_runs=2)  # fmt: skip
     return root, cfg, run_eval(cfg)
 
 
@@ -106,6 +116,13 @@ def test_outputs_and_schema(setup) -> None:
     for r in on_disk["grasps"]:
         assert r["success"] == (r["vol_cm3"] < 5.0 and r["sd_cm"] < 2.0)
         assert r["vol_filled_cm3"] >= r["vol_cm3"] - 1e-9
+        assert r["hold_rate"] in (0.0, 0.5, 1.0)  # 2 perturbed runs
+        assert r["success_robust"] == (r["vol_cm3"] < 5.0 and r["hold_rate"] >= 0.5)
+    for name, row in on_disk["rows"].items():
+        rec = [r for r in on_disk["grasps"] if r["row"] == name]
+        want = 100 * np.mean([r["hold_rate"] if r["vol_cm3"] < 5.0 else 0.0 for r in rec])
+        assert row["egsr_pct"] == pytest.approx(want)
+        assert row["rgsr_pct"] == pytest.approx(100 * np.mean([r["success_robust"] for r in rec]))
     assert on_disk["config"]["grasps_per_object"] == 2 and on_disk["config"]["seed"] == 5
     poses = np.load(cfg.out / "poses.npz")
     assert poses["hand_pose"].shape == (len(on_disk["grasps"]), 45)
@@ -156,13 +173,13 @@ def test_rows_subset_and_files_source(setup, tmp_path) -> None:
     sub = dataclasses.replace(cfg, objects=("sphere",), rows=("wo-pap", "gt"), out=tmp_path / "sub")
     res = run_eval(sub)
     assert set(res["rows"]) == {"Ours w/o PAP"}  # no GT grasps for a bare file
-    assert set(ALL_ROWS) | set(EXTRA_ROWS) == set(ROW_NAMES) and not set(ALL_ROWS) & set(EXTRA_ROWS)
+    paper = {r.key for r in registered_rows() if r.in_paper}
+    assert paper == set(ALL_ROWS) and "pap-ranked" in ROW_NAMES and "pap-ranked" not in paper
 
 
 def test_ranked_row_keeps_the_best_of_the_candidates(setup, tmp_path) -> None:
     """``pap-ranked`` evaluates the hands ``GraspEngine.synthesize(..., candidates=M)`` keeps, K per object."""
     from c2g_core.pipeline import GraspEngine
-    from c2g_core.scripts.evaluate import object_seed
 
     _, cfg, _ = setup
     ranked = dataclasses.replace(cfg, rows=("pap-ranked",), candidates=3, out=tmp_path / "ranked")
@@ -189,7 +206,30 @@ def test_embedding_falls_back_for_tiny_sets() -> None:
 def test_cli_help() -> None:
     out = subprocess.run([sys.executable, "-m", "c2g_core.scripts.evaluate", "--help"], capture_output=True, text=True,
                          check=True).stdout  # fmt: skip
-    assert "--grasps-per-object" in out and "--objects" in out and "--strict" in out
+    assert "--grasps-per-object" in out and "--objects" in out and "--strict" in out and "--robust-runs" in out
+
+
+def test_a_registered_row_runs_like_a_built_in_one(setup, tmp_path) -> None:
+    """Tools add rows by registering them (never by patching): here, GraspNet's hands shifted 1 m away."""
+    _, cfg, results = setup
+
+    def far(ctx):
+        p = ctx.prediction.params
+        return dataclasses.replace(p, transl=p.transl + torch.tensor([1.0, 0.0, 0.0]))
+
+    if "far-away" not in row_names():
+        register_row(Row("far-away", "Far away", "GraspNet's hands moved 1 m from the object.", far, 99,
+                         in_paper=False))  # fmt: skip
+    with pytest.raises(ValueError, match="already registered"):
+        register_row(Row("far-away", "Far away", "again", far, 99, in_paper=False))
+    res = run_eval(dataclasses.replace(cfg, rows=("wo-pap", "far-away"), out=tmp_path / "far"))
+    assert list(res["rows"]) == ["Ours w/o PAP", "Far away"]
+    far_rec = [r for r in res["grasps"] if r["row"] == "Far away"]
+    assert len(far_rec) == 4 and not any(r["in_contact"] or r["success"] for r in far_rec)
+    assert res["rows"]["Far away"]["egsr_pct"] == 0.0
+    assert "| Far away | c2g, this run |" in (tmp_path / "far" / "table.md").read_text()
+    with pytest.raises(ValueError, match="unknown row"):
+        run_eval(dataclasses.replace(cfg, rows=("nope",), out=tmp_path / "nope"))
 
 
 def test_split_objects_take_gt_from_shards(tmp_path) -> None:

@@ -17,11 +17,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import tempfile
 import types
 import typing
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -30,6 +28,8 @@ import yaml
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from torch import Tensor
+
+from c2g_core.atomic import write_atomic
 
 FORMAT = "c2g-checkpoint-1"
 SUFFIX = ".safetensors"
@@ -113,22 +113,6 @@ def dataclass_from_dict(cls: type, data: Mapping[str, Any]) -> Any:
     return cls(**{k: _convert(hints[k], v) for k, v in data.items()})
 
 
-# ---------------------------------------------------------------------- atomic writes
-def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        with open(tmp, "rb") as f:
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 def _check_suffix(path: Path) -> None:
     if path.suffix.lower() in PICKLE_SUFFIXES:
         raise UnsafeCheckpointError(
@@ -207,8 +191,8 @@ def save_checkpoint(
         "optim_param_groups": groups_json,
     }
     meta.update({str(k): str(v) for k, v in (metadata or {}).items()})
-    _atomic_write(yaml_path(path), lambda p: p.write_text(cfg_yaml))
-    _atomic_write(path, lambda p: save_file(tensors, str(p), metadata=meta))
+    write_atomic(yaml_path(path), lambda p: p.write_text(cfg_yaml), fsync=True)
+    write_atomic(path, lambda p: save_file(tensors, str(p), metadata=meta), fsync=True)
     return path
 
 

@@ -1,4 +1,6 @@
-"""Reports of ``c2g eval``: table.md beside the paper's published numbers, the Fig. 4 scatter, the Fig. 5 t-SNE.
+"""Reports of an evaluation: table.md beside the paper's published numbers, the Fig. 4 scatter, the Fig. 5 t-SNE.
+
+Every function takes the results in their results.json form (:meth:`EvalResults.to_dict`).
 
 The published numbers are those of the paper's Table 1 (ObMan and ContactPose test sets) and Table 2 (ablation on
 the ContactPose test set); "Var" there is the ± standard deviation of SD.
@@ -12,10 +14,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from c2g_core.atomic import write_text_atomic
 from c2g_core.data.grasp_store import write_npz_atomic
+from c2g_core.evaluation.rows import registered_rows, table_order
 
 if TYPE_CHECKING:
-    from c2g_core.scripts.evaluate import EvalConfig, EvalObject, RowGrasps
+    from c2g_core.evaluation.config import EvalConfig
+    from c2g_core.evaluation.objects import EvalObject
+    from c2g_core.evaluation.rows import RowGrasps
 
 log = logging.getLogger(__name__)
 
@@ -53,10 +59,6 @@ PAPER_TABLE2: dict[str, dict[str, float | None]] = {
 }
 """The paper's Table 2 (self comparison on the ContactPose test set)."""
 
-ROW_ORDER = ("Param2Mesh", "Ours w/o PAP", "Ours global opt", "Ours", "Ours, ranked", "Ours w/o PAP (GT)", "Ours (GT)",
-             "GT")
-OPTIONAL_ROWS = ("Ours, ranked",)
-"""Rows outside the paper: in the table only when they were run."""
 
 _ROBUST_KEYS = ("egsr_pct", "rgsr_pct")
 """Robust-test columns (not in the paper)."""
@@ -82,7 +84,7 @@ def format_rows(rows: dict[str, dict[str, float]]) -> str:
     keys = (*_KEYS, *(k for k in _ROBUST_KEYS if all(k in r for r in rows.values())))
     head = f"{'row':<20}" + "".join(f"{k:>12}" for k in (*keys, "num_grasps"))
     lines = [head]
-    for name in ROW_ORDER:
+    for name in table_order():
         if name in rows:
             r = rows[name]
             lines.append(f"{name:<20}" + "".join(f"{r[k]:>12.2f}" for k in keys) + f"{r['num_grasps']:>12d}")
@@ -110,8 +112,8 @@ def write_table(path: Path, results: dict) -> None:
         f"Objects: {n_obj} from `{' '.join(cfg['objects'])}` ({n_gt} with GT grasps); K = {cfg['grasps_per_object']} "
         f"grasps per object and row; seed {cfg['seed']}; {cfg['num_points']} points; weights: {meta['checkpoint']}; "
         f"hand: {meta['hand']}. Refinement: {_refine_summary(cfg)}."
-        + (f" {OPTIONAL_ROWS[0]} (not in the paper): the best K of {cfg.get('candidates')}·K PAP hands per object, by "
-           "penetration volume under 5 cm³ first and grip loss second." if OPTIONAL_ROWS[0] in rows else ""),
+        + "".join(f" {r.name} (not in the paper): {r.doc}"
+                  for r in registered_rows() if not r.in_paper and r.name in rows),
         "",
         f"Metrics as the peer code computes them: depth = max over hand vertices inside the object of the distance "
         f"to its surface; Vol = object shell voxels ({cfg['penetration']['pitch'] * 100:g} cm) inside the closed hand "
@@ -131,9 +133,10 @@ def write_table(path: Path, results: dict) -> None:
         _HEADER,
         _RULE,
     ]
-    for name in ROW_ORDER:
+    paper_rows = {r.name for r in registered_rows() if r.in_paper}
+    for name in table_order():
         ours = rows.get(name)
-        if ours is None and name in OPTIONAL_ROWS:
+        if ours is None and name not in paper_rows:
             continue
         extra = ["–"] * 4 if ours is None else [*(_fmt(ours.get(k)) for k in _ROBUST_KEYS),
                                                 _fmt(ours.get("vol_filled_cm3")), str(ours["num_grasps"])]
@@ -151,7 +154,7 @@ def write_table(path: Path, results: dict) -> None:
     for dataset, methods in PAPER_TABLE1.items():
         for method, values in methods.items():
             lines.append(f"| {dataset} | {method} | " + " | ".join(_cells(values)) + " |")
-    path.write_text("\n".join(lines) + "\n")
+    write_text_atomic(path, "\n".join(lines) + "\n")
 
 
 def _plt():
@@ -168,7 +171,7 @@ def plot_scatter(path: Path, results: dict) -> None:
     from matplotlib.patches import Rectangle  # noqa: PLC0415
 
     plt = _plt()
-    names = [n for n in ROW_ORDER if n in results["rows"]]
+    names = [n for n in table_order() if n in results["rows"]]
     cols = min(4, max(1, len(names)))
     nrows = (len(names) + cols - 1) // cols
     fig, axes = plt.subplots(nrows, cols, figsize=(3.6 * cols, 3.2 * nrows), squeeze=False, sharex=True, sharey=True)

@@ -1,0 +1,87 @@
+"""Configuration of an evaluation run (``c2g eval``): which objects, which rows, how many grasps, which metrics."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Literal
+
+from c2g_core.assets import ASSETS
+from c2g_core.metrics.penetration import PenetrationConfig
+from c2g_core.metrics.robust import DEFAULT_MIN_HOLD_RATE
+from c2g_core.metrics.simulation import SimConfig
+from c2g_core.refine import RefineConfig
+
+DEFAULT_GRASPS_ROOT = ASSETS / "data" / "grasps"
+DEFAULT_CATALOG = ASSETS / "data" / "objects.json"
+SPLITS = ("train", "val", "test")
+
+RowKey = Literal["param2mesh", "wo-pap", "global", "pap", "pap-ranked", "gt", "wo-pap-gt", "pap-gt"]
+"""Keys of the built-in rows (:mod:`c2g_core.evaluation.rows`); rows registered by tools add their own keys."""
+PAPER_ROWS: tuple[RowKey, ...] = ("param2mesh", "wo-pap", "global", "pap", "wo-pap-gt", "pap-gt", "gt")
+"""The paper's rows (the default)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class EvalConfig:
+    """Evaluate the pipeline and its ablations on an object set."""
+
+    objects: tuple[str, ...] = ("test",)
+    """A C2G-Synth split (train/val/test; GT grasps from --grasps-root), a folder (the `c2g data export` layout
+    <id>/object.obj + grasps.npz with GT grasps, or plain mesh files), or mesh files / bundled object names."""
+    grasps_per_object: int = 16
+    """Generated grasps K per object and row (and at most K GT grasps per object)."""
+    out: Path = Path("out/eval")
+    """Output folder: results.json, table.md, scatter_vol_sd.png, tsne_pose.png, poses.npz."""
+    checkpoint: Path | None = None
+    """Folder with contact_cvae/graspnet(/param2mesh).safetensors (default: the shipped weights)."""
+    seed: int = 0
+    """Seed of the latent samples, the object point samples and the GT subsets; fixed seed, same results."""
+    workers: int = 0
+    """Processes for the simulation: 0 = one per CPU core, 1 = in this process."""
+    strict: bool = False
+    """Strict SD: 1 s of gravity along each of the six axis directions, worst displacement."""
+    limit_objects: int | None = None
+    """Evaluate only the first N objects."""
+    rows: tuple[RowKey, ...] = PAPER_ROWS
+    """Rows to run (GT rows only on objects with GT grasps; param2mesh only with its weights). ``pap-ranked`` (not in
+    the paper, not run by default): ``candidates`` PAP hands per kept hand, the best K kept (``c2g generate
+    --candidates``)."""
+    candidates: int = 4
+    """Hands made per kept hand in the ``pap-ranked`` row."""
+    refine: RefineConfig = RefineConfig()
+    """Refinement of the PAP and global rows (Adam steps, lr, loss weights, selection); each row sets the mode."""
+    num_points: int = 2048
+    """Object points sampled for the networks and the contact maps."""
+    hand: str = "default"
+    """'default' for the embedded CC0 hand, or a MANO_RIGHT.pkl / converted .npz."""
+    units: Literal["m", "cm", "mm"] = "m"
+    """Units of mesh files given by path."""
+    grasps_root: Path = DEFAULT_GRASPS_ROOT
+    """Root of the C2G-Synth grasp shards (<root>/<split>/shard_*.npz), for a split's GT grasps."""
+    min_gt_grasps: int | None = None
+    """GT rows use the split's grasp set: objects with at least this many GT grasps (default 20 for val and test,
+    1 for train; 1 uses every GT grasp). The generated rows score every object of the split."""
+    catalog: Path = DEFAULT_CATALOG
+    """The C2G-Synth object catalog, for a split's objects."""
+    tsne_objects: int = 4
+    """Objects shown in tsne_pose.png (those with the most GT grasps first)."""
+    tsne_max_per_set: int = 200
+    """At most this many grasps per set (GT, each row) in one t-SNE panel."""
+    tsne_successful_only: bool = True
+    """Show only successful grasps in the t-SNE (the paper's Fig. 5), where at least 3 are left."""
+    sdf_resolution: int = 64
+    """Resolution of the object SDF grid used by the refinement (the engine's default is 64)."""
+    progress: bool = True
+    """Show progress bars."""
+    sim: SimConfig = SimConfig()
+    """Simulation settings (the peer values; --strict overrides sim.strict)."""
+    robust_runs: int = 8
+    """Perturbed simulations per grasp of the robust test (hold rate, E-GSR, R-GSR); 0 runs only the paper's
+    single simulation."""
+    perturb_seed: int = 0
+    """Seed of the robust test's perturbation set."""
+    min_hold_rate: float = DEFAULT_MIN_HOLD_RATE
+    """Hold rate at or above which a grasp succeeds robustly (R-GSR)."""
+    penetration: PenetrationConfig = PenetrationConfig()
+    """Penetration metric settings."""
