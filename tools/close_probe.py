@@ -3,7 +3,7 @@
     .venv/bin/python tools/close_probe.py --objects val --grasps-per-object 8 --out docs/results/close_probe_val
 
 Runs `c2g eval --rows wo-pap pap` and adds one row per variant below: the hands of a source row (GraspNet's, or
-after PAP) passed through ``c2g_core.data.synth.close_fingers`` with a ``CloseConfig`` (open fingers deeper than
+after PAP) passed through ``c2g_core.synth.optimise.close_fingers`` with a ``CloseConfig`` (open fingers deeper than
 ``max_penetration``, then bend each finger onto the surface and squeeze by at most ``squeeze``; the fingers'
 joint angles are clamped to the hand's limits, as in the synthesiser). The close step runs on the synthesiser's
 SDF grid of the object (about 2.5 mm spacing). All rows share the latent codes and GraspNet hands, so
@@ -21,11 +21,11 @@ import numpy as np
 import torch
 import trimesh
 
-from c2g_core.data import synth
 from c2g_core.evaluation import EvalConfig, Row, RowContext, register_row, run_eval
 from c2g_core.hand.anatomy import anatomical_angles
 from c2g_core.pipeline import GraspEngine
 from c2g_core.structs import HandParams
+from c2g_core.synth import optimise as synth
 
 # (row name, source row, CloseConfig overrides)
 VARIANTS: list[tuple[str, str, dict[str, float]]] = [

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from c2g_core.data.grasp_store import load_split_grasps
+from c2g_core.data.store import load_split_grasps
 
 
 def main() -> None:

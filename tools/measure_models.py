@@ -22,11 +22,11 @@ import torch
 import tyro
 
 from c2g_core.checkpoint import load_model
-from c2g_core.data.catalog import read_catalog
 from c2g_core.data.datasets import C2GSynthDataset
-from c2g_core.data.objects import make_object_mesh
 from c2g_core.hand import default_hand
 from c2g_core.metrics import grasps_in_contact, measure_penetration
+from c2g_core.objects.catalog import read_catalog
+from c2g_core.objects.recipes import build_recipe_mesh
 from c2g_core.pipeline import CHECKPOINT_FILES, DEFAULT_CHECKPOINT_DIR
 
 
@@ -97,7 +97,7 @@ def main(args: Args) -> None:
             on_gt.append(float(near_gt[smp.any(0)].mean()))
         gt_verts = torch.as_tensor(np.stack([s.hand_verts for s in samples]))
         vert_err += (100 * (pred.vertices - gt_verts).norm(dim=-1).mean(-1)).tolist()
-        mesh = make_object_mesh(recipes[oid])
+        mesh = build_recipe_mesh(recipes[oid])
         obj = (np.asarray(mesh.vertices), np.asarray(mesh.faces))
         vols += measure_penetration(obj, pred.vertices.numpy(), hand.faces.numpy()).vol_cm3.tolist()
         touch += grasps_in_contact(obj, pred.vertices.numpy()).tolist()

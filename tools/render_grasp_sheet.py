@@ -15,9 +15,9 @@ import torch
 from matplotlib.colors import to_rgb
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from c2g_core.data import make_object_mesh, read_catalog
-from c2g_core.data.grasp_store import load_split_grasps
+from c2g_core.data.store import load_split_grasps
 from c2g_core.hand import default_hand
+from c2g_core.objects import build_recipe_mesh, read_catalog
 
 matplotlib.use("Agg")
 
@@ -85,7 +85,7 @@ def main() -> None:
     f = hand.faces.numpy()
     parts = hand.parts.numpy()
     for k in sorted(pick):
-        mesh = make_object_mesh(recipes[str(g["object_id"][k])])
+        mesh = build_recipe_mesh(recipes[str(g["object_id"][k])])
         out = hand(torch.as_tensor(g["global_orient"][k : k + 1]), torch.as_tensor(g["hand_pose"][k : k + 1]),
                    transl=torch.as_tensor(g["transl"][k : k + 1]))  # fmt: skip
         title = (f"{g['object_id'][k]} {g['grasp_type'][k]}\n"

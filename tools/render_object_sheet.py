@@ -23,7 +23,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 REPO_ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO_ROOT))
 
-from c2g_core.data import ObjectRecipe, make_object_mesh, read_catalog  # noqa: E402
+from c2g_core.objects import ObjectRecipe, build_recipe_mesh, read_catalog  # noqa: E402
 
 logger = logging.getLogger(__name__)
 
@@ -51,7 +51,7 @@ def render_sheet(picked: list[tuple[str, ObjectRecipe]], out: Path, cols: int = 
     fig = plt.figure(figsize=(3.0 * cols, 3.0 * rows), dpi=90)
     light = np.array([0.4, -0.6, 0.7]) / np.linalg.norm([0.4, -0.6, 0.7])
     for k, (split, recipe) in enumerate(picked):
-        mesh = make_object_mesh(recipe)
+        mesh = build_recipe_mesh(recipe)
         ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
         tris = mesh.vertices[mesh.faces]
         shade = 0.35 + 0.65 * np.clip(mesh.face_normals @ light, 0.0, 1.0)

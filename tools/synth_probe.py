@@ -32,11 +32,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from c2g_core.data.catalog import DEFAULT_CATALOG_PATH, read_catalog
-from c2g_core.data.grasp_filter import REJECT_REASONS, FilterConfig, filter_grasps, palm_normals
-from c2g_core.data.grasp_init import InitConfig
-from c2g_core.data.objects import make_object_mesh
-from c2g_core.data.synth import (
+from c2g_core.geometry.rotations import axis_angle_to_matrix, matrix_to_axis_angle
+from c2g_core.hand.mano import default_hand
+from c2g_core.objects.catalog import DEFAULT_CATALOG_PATH, read_catalog
+from c2g_core.objects.recipes import build_recipe_mesh
+from c2g_core.synth.filter import REJECT_REASONS, FilterConfig, filter_grasps, palm_normals
+from c2g_core.synth.init import InitConfig
+from c2g_core.synth.optimise import (
     CloseConfig,
     OptimConfig,
     close_fingers,
@@ -45,9 +47,7 @@ from c2g_core.data.synth import (
     optimise_hands,
     touching_parts,
 )
-from c2g_core.data.synth_run import object_seed
-from c2g_core.geometry.rotations import axis_angle_to_matrix, matrix_to_axis_angle
-from c2g_core.hand.mano import default_hand
+from c2g_core.synth.run import object_seed
 
 DEFAULT_OBJECTS = ("proc_jar_00995", "proc_can_82735", "proc_box_08680", "proc_fruit_97949", "proc_mug_30648")
 """The val jar, can, box and fruit (0–2 grasps after 192–384 production candidates) and the val mug as a control."""
@@ -87,7 +87,7 @@ def probe_object(recipe, rounds: int, seed: int, iterations: int) -> dict[str, i
     """Passed candidates per variant over ``rounds`` batches of 32 hands on one object."""
     hand = default_hand()
     ctx = hand_context(hand)
-    mesh = make_object_mesh(recipe)
+    mesh = build_recipe_mesh(recipe)
     optim = dataclasses.replace(OptimConfig(), iterations=iterations)
     sdf = object_sdf(mesh, optim)
     passed: Counter[str] = Counter()

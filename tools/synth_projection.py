@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from c2g_core.data.catalog import DEFAULT_CATALOG_PATH, object_kind, read_catalog
-from c2g_core.data.grasp_store import list_shards, parse_shard_name, read_meta, read_npz
+from c2g_core.data.store import list_shards, parse_shard_name, read_meta, read_npz
+from c2g_core.objects.catalog import DEFAULT_CATALOG_PATH, object_kind, read_catalog
 
 BASE_OBJECTS = 530
 """Pass 1 covers the first 530 train objects (the base catalog; the extension starts at pass 2)."""

@@ -3,7 +3,7 @@
     .venv/bin/python tools/synth_throughput.py docs/results/synth_logs/2026-12-17_train_pass2.log --from 15 --to 19
 
 Reads the ``wrote <shard> (<n> grasps)`` and ``object <id>: ... in <s> s`` lines of a `tools/run_c2g_synth.sh` log
-(`c2g_core.data.synth_run`'s INFO lines), and the rounds each shard records (candidates / 32 hands). For the shards
+(`c2g_core.synth.run`'s INFO lines), and the rounds each shard records (candidates / 32 hands). For the shards
 written after the shard ``--from`` up to and including ``--to`` (same split and pass) it prints the wall time
 between the two writes, the grasps and rounds in between, grasps per hour and seconds per round (the figure
 `tools/synth_projection.py --round-seconds` takes). Per shard it prints the wall time since the previous write and
@@ -17,7 +17,7 @@ import re
 from datetime import datetime
 from pathlib import Path
 
-from c2g_core.data.grasp_store import read_meta, read_npz
+from c2g_core.data.store import read_meta, read_npz
 
 WROTE = re.compile(r"^(\S+ \S+) INFO c2g_core\.data\.synth_run: wrote (\S+) \((\d+) grasps\)")
 OBJECT = re.compile(r"INFO c2g_core\.data\.synth_run: object (\S+): kept \d+ of \d+ candidates in (\d+) s")
@@ -26,7 +26,7 @@ SHARD_INDEX = re.compile(r"shard_(\d+)_of_")
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("log", type=Path, help="run log (INFO lines of c2g_core.data.synth_run)")
+    ap.add_argument("log", type=Path, help="run log (INFO lines of c2g_core.synth.run)")
     ap.add_argument("--from", dest="first", type=int, required=True, help="shard whose write starts the window")
     ap.add_argument("--to", dest="last", type=int, required=True, help="last shard of the window")
     ap.add_argument("--workers", type=int, default=2, help="worker processes of the run")

@@ -16,9 +16,9 @@ import json
 from collections import Counter, defaultdict
 from pathlib import Path
 
-from c2g_core.data.catalog import DEFAULT_CATALOG_PATH, object_kind, read_catalog
-from c2g_core.data.grasp_filter import REJECT_REASONS
-from c2g_core.data.grasp_store import list_shards, read_meta, read_npz
+from c2g_core.data.store import list_shards, read_meta, read_npz
+from c2g_core.objects.catalog import DEFAULT_CATALOG_PATH, object_kind, read_catalog
+from c2g_core.synth.filter import REJECT_REASONS
 
 
 def main() -> None:

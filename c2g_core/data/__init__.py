@@ -1,32 +1,19 @@
-"""Dataset side of c2g: objects, catalog, grasp synthesis, the C2G-Synth Dataset and the ObMan/ContactPose readers."""
+"""The grasp data c2g trains and evaluates on: C2G-Synth storage, its torch Dataset, export and statistics, and
+readers of ObMan and ContactPose.
 
-from .catalog import CatalogConfig as CatalogConfig
-from .catalog import CatalogEntry as CatalogEntry
-from .catalog import build_catalog as build_catalog
-from .catalog import build_catalog_entries as build_catalog_entries
-from .catalog import read_catalog as read_catalog
-from .catalog import read_catalog_entries as read_catalog_entries
-from .catalog import write_catalog as write_catalog
-from .contactpose import ContactPoseDataset as ContactPoseDataset
-from .contactpose import fit_sigmoid as fit_sigmoid
-from .contactpose import list_contactpose_grasps as list_contactpose_grasps
-from .contactpose import read_contactpose_sample as read_contactpose_sample
-from .datasets import C2GSynthDataset as C2GSynthDataset
-from .datasets import collate_grasp_samples as collate_grasp_samples
-from .formats import DatasetFormatError as DatasetFormatError
-from .formats import DatasetNotFoundError as DatasetNotFoundError
-from .formats import HandFitError as HandFitError
-from .objects import PYBULLET_NAMED as PYBULLET_NAMED
-from .objects import ObjectMeshError as ObjectMeshError
-from .objects import ObjectRecipe as ObjectRecipe
-from .objects import blob_recipe as blob_recipe
-from .objects import make_object_mesh as make_object_mesh
-from .objects import named_recipe as named_recipe
-from .objects import procedural_recipe as procedural_recipe
-from .obman import ObManDataset as ObManDataset
-from .obman import UnsafeDatasetPickleError as UnsafeDatasetPickleError
-from .obman import read_obman_sample as read_obman_sample
-from .procedural import EXTRA_CATEGORIES as EXTRA_CATEGORIES
-from .procedural import OBMAN_CATEGORIES as OBMAN_CATEGORIES
-from .procedural import PROCEDURAL_CATEGORIES as PROCEDURAL_CATEGORIES
-from .procedural import generate_procedural as generate_procedural
+The objects the grasps are made for live in :mod:`c2g_core.objects`, the synthesiser that makes them in
+:mod:`c2g_core.synth`.
+"""
+
+from c2g_core.data.datasets import C2GSynthDataset as C2GSynthDataset
+from c2g_core.data.datasets import collate_grasp_samples as collate_grasp_samples
+from c2g_core.data.formats import DatasetFormatError as DatasetFormatError
+from c2g_core.data.formats import DatasetNotFoundError as DatasetNotFoundError
+from c2g_core.data.formats import HandFitError as HandFitError
+from c2g_core.data.readers import ContactPoseDataset as ContactPoseDataset
+from c2g_core.data.readers import ObManDataset as ObManDataset
+from c2g_core.data.readers import UnsafeDatasetPickleError as UnsafeDatasetPickleError
+from c2g_core.data.readers import fit_sigmoid as fit_sigmoid
+from c2g_core.data.readers import list_contactpose_grasps as list_contactpose_grasps
+from c2g_core.data.readers import read_contactpose_sample as read_contactpose_sample
+from c2g_core.data.readers import read_obman_sample as read_obman_sample

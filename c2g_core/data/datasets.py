@@ -2,7 +2,7 @@
 
 A shard ``<root>/<split>/shard_<i:03d>_of_<n:03d>.npz`` (pickle-free) stores one grasp per row: ``object_id``,
 ``hand_model``, ``object_scale``, ``global_orient`` (K, 3), ``hand_pose`` (K, 45, absolute articulation),
-``transl`` (K, 3) in the object frame (the centred mesh of ``make_object_mesh(recipe)``, scaled about the origin
+``transl`` (K, 3) in the object frame (the centred mesh of ``build_recipe_mesh(recipe)``, scaled about the origin
 by ``object_scale``; metres), plus metric columns that the dataset ignores.
 
 What is recomputed on load, deterministically, and cached on disk (default ``~/.cache/c2g/dataset``, never the repo):
@@ -31,18 +31,17 @@ import numpy as np
 import torch
 
 from c2g_core.assets import DEFAULT_GRASPS_ROOT
+from c2g_core.data.export import points_seed
+from c2g_core.data.formats import DatasetFormatError, DatasetNotFoundError, atomic_save_npy, atomic_save_npz
+from c2g_core.data.store import grasp_set_mask, list_shards
+from c2g_core.data.store import min_grasps_per_object as split_min_grasps
 from c2g_core.geometry.contact import compute_contact_map
 from c2g_core.geometry.sampling import sample_surface_points
 from c2g_core.hand.mano import default_hand
 from c2g_core.hand.model import HandModel
+from c2g_core.objects.catalog import DEFAULT_CATALOG_PATH, read_catalog
+from c2g_core.objects.recipes import ObjectRecipe, build_recipe_mesh
 from c2g_core.structs import GraspSample
-
-from .catalog import DEFAULT_CATALOG_PATH, read_catalog
-from .formats import DatasetFormatError, DatasetNotFoundError, atomic_save_npy, atomic_save_npz
-from .grasp_export import points_seed
-from .grasp_store import grasp_set_mask, list_shards
-from .grasp_store import min_grasps_per_object as split_min_grasps
-from .objects import ObjectRecipe, make_object_mesh
 
 logger = logging.getLogger(__name__)
 
@@ -136,7 +135,7 @@ class C2GSynthDataset(torch.utils.data.Dataset):
         cache_dir: Where points and contact maps are cached (default ``~/.cache/c2g/dataset``).
         transform: Optional ``GraspSample -> GraspSample`` applied to each item (e.g. augmentation).
         min_grasps_per_object: Leave out objects with fewer grasps (default: the split's grasp-set rule,
-            :func:`~c2g_core.data.grasp_store.min_grasps_per_object`, 20 for val and test; 1 keeps every grasp).
+            :func:`~c2g_core.data.store.min_grasps_per_object`, 20 for val and test; 1 keeps every grasp).
 
     Raises:
         DatasetNotFoundError: The split folder is missing or holds no shard (the message says how to make it).
@@ -246,7 +245,7 @@ class C2GSynthDataset(torch.utils.data.Dataset):
             except Exception:  # a damaged cache entry is recomputed
                 logger.warning("ignoring unreadable cache file %s", path)
         if result is None:
-            mesh = make_object_mesh(self._recipes[object_id])
+            mesh = build_recipe_mesh(self._recipes[object_id])
             vertices = np.asarray(mesh.vertices, dtype=np.float64) * float(scale)
             seed = points_seed(object_id, self.seed)  # the same points as `c2g data export`
             samples = sample_surface_points(vertices, np.asarray(mesh.faces), self.num_points, seed=seed)

@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
-from c2g_core.data import grasp_store as gs
-from c2g_core.data.catalog import read_catalog
-from c2g_core.data.objects import make_object_mesh as make_catalog_mesh
+from c2g_core.data import store as gs
 from c2g_core.evaluation.config import SPLITS, EvalConfig
 from c2g_core.geometry.objects import SUPPORTED_SUFFIXES, ObjectMesh, load_object, make_object_mesh
+from c2g_core.objects.catalog import read_catalog
+from c2g_core.objects.recipes import build_recipe_mesh
 
 log = logging.getLogger(__name__)
 
@@ -57,7 +57,7 @@ def _split_objects(cfg: EvalConfig, split: str) -> list[EvalObject]:
         scales = np.asarray(cols["object_scale"][idx], dtype=np.float64) if len(idx) and "object_scale" in cols \
             else np.ones(len(idx))  # fmt: skip
         groups = sorted(set(np.round(scales, 6).tolist())) or [1.0]
-        base = make_catalog_mesh(recipe)
+        base = build_recipe_mesh(recipe)
         for scale in groups:
             name = oid if abs(scale - 1.0) < 1e-9 else f"{oid}@{scale:g}"
             mesh = make_object_mesh(base, name, scale=scale, num_points=cfg.num_points, seed=cfg.seed)

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from c2g_core.atomic import write_text_atomic
-from c2g_core.data.grasp_store import write_npz_atomic
+from c2g_core.data.store import write_npz_atomic
 from c2g_core.evaluation.rows import registered_rows, table_order
 
 if TYPE_CHECKING:

@@ -21,10 +21,10 @@ from typing import TYPE_CHECKING, Annotated, Union
 
 import tyro
 
-from c2g_core.data.catalog import DEFAULT_CATALOG_PATH
-from c2g_core.data.grasp_filter import FilterConfig
-from c2g_core.data.synth import OptimConfig
-from c2g_core.data.synth_run import SynthConfig
+from c2g_core.objects.catalog import DEFAULT_CATALOG_PATH
+from c2g_core.synth.filter import FilterConfig
+from c2g_core.synth.optimise import OptimConfig
+from c2g_core.synth.run import SynthConfig
 
 SYNTH_PRESETS: dict[str, tuple[str, SynthConfig]] = {
     "default": ("Production settings of C2G-Synth (docs/dataset_card.md).", SynthConfig()),
@@ -156,12 +156,12 @@ def main(cfg: Annotated[DataCommand, tyro.conf.arg(name="")]) -> None:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     log = logging.getLogger(__name__)
     if isinstance(cfg, SynthCommand):
-        from c2g_core.data.synth_run import run_synth  # noqa: PLC0415  (keeps --help fast)
+        from c2g_core.synth.run import run_synth  # noqa: PLC0415  (keeps --help fast)
 
         for path in run_synth(cfg.run):
             log.info("shard ready: %s", path)
     elif isinstance(cfg, ExportCommand):
-        from c2g_core.data.grasp_export import export_split  # noqa: PLC0415
+        from c2g_core.data.export import export_split  # noqa: PLC0415
         from c2g_core.hand import default_hand  # noqa: PLC0415
 
         folders = export_split(default_hand(), cfg.root, cfg.split, cfg.out, cfg.limit, cfg.num_points, cfg.catalog,
@@ -174,7 +174,7 @@ def main(cfg: Annotated[DataCommand, tyro.conf.arg(name="")]) -> None:
     elif isinstance(cfg, RejudgeCommand):
         rejudge(cfg)
     else:
-        from c2g_core.data.catalog import write_catalog  # noqa: PLC0415
+        from c2g_core.objects.catalog import write_catalog  # noqa: PLC0415
 
         write_catalog(cfg.out, seed=cfg.seed)
 
@@ -183,7 +183,7 @@ def print_stats(cfg: StatsCommand) -> None:
     """Print one line per split (and write the JSON summary when asked)."""
     import json  # noqa: PLC0415
 
-    from c2g_core.data.grasp_stats import summarize_split  # noqa: PLC0415
+    from c2g_core.data.stats import summarize_split  # noqa: PLC0415
     from c2g_core.hand import default_hand  # noqa: PLC0415
     from c2g_core.hand.anatomy import palm_axes  # noqa: PLC0415
 
@@ -233,7 +233,7 @@ def print_stats(cfg: StatsCommand) -> None:
 
 def verify(cfg: VerifyCommand) -> None:
     """Regenerate each shard and report; exits with status 1 when any differs."""
-    from c2g_core.data.synth_run import verify_shard  # noqa: PLC0415
+    from c2g_core.synth.run import verify_shard  # noqa: PLC0415
 
     if not cfg.shards:
         raise SystemExit("give one or more shard files, e.g. `c2g data verify assets/data/grasps/val/*.npz`")
@@ -250,8 +250,8 @@ def verify(cfg: VerifyCommand) -> None:
 
 def rejudge(cfg: RejudgeCommand) -> None:
     """Re-judge the chosen shards in place."""
-    from c2g_core.data import grasp_store as gs  # noqa: PLC0415
-    from c2g_core.data.rejudge import RejudgeConfig, rejudge_shard  # noqa: PLC0415
+    from c2g_core.data import store as gs  # noqa: PLC0415
+    from c2g_core.synth.rejudge import RejudgeConfig, rejudge_shard  # noqa: PLC0415
 
     rc = RejudgeConfig(runs=cfg.runs, seed=cfg.seed, min_hold_rate=cfg.min_hold_rate, workers=cfg.workers)
     paths = list(cfg.shards) or [p for split in cfg.splits for p in gs.list_shards(cfg.root, split)]

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from c2g_core import checkpoint as ckpt
-from c2g_core.data import grasp_store as gs
+from c2g_core.data import store as gs
 
 REPO = Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1"}

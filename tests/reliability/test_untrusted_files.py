@@ -19,7 +19,7 @@ import yaml
 from safetensors.torch import save_file
 
 from c2g_core import checkpoint as ckpt
-from c2g_core.data.obman import UnsafeDatasetPickleError, load_shapenet_mesh, read_data_pickle, read_obman_meta
+from c2g_core.data.readers.obman import UnsafeDatasetPickleError, load_shapenet_mesh, read_data_pickle, read_obman_meta
 from c2g_core.hand.mano import UnsafePickleError, load_mano, read_mano_dict, read_mano_pickle
 from c2g_core.networks import ContactCVAE, ContactCVAEConfig, PointNetEncoderConfig
 from c2g_core.pipeline import GraspEngine

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from c2g_core.data.catalog import DEFAULT_CATALOG_PATH, read_catalog
-from c2g_core.data.grasp_stats import summarize_split
+from c2g_core.data.stats import summarize_split
+from c2g_core.objects.catalog import DEFAULT_CATALOG_PATH, read_catalog
 
 ROOT = Path(__file__).resolve().parents[3] / "assets" / "data" / "grasps"
 HARD_CATEGORIES = ("box", "can", "jar", "fruit", "camera")

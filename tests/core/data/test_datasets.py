@@ -10,13 +10,13 @@ import pytest
 import torch
 
 import c2g_core.data.datasets as datasets_mod
-from c2g_core.data import make_object_mesh, procedural_recipe
-from c2g_core.data.catalog import CatalogEntry, write_entries
 from c2g_core.data.datasets import C2GSynthDataset, collate_grasp_samples, default_cache_dir
+from c2g_core.data.export import object_points
 from c2g_core.data.formats import DatasetFormatError, DatasetNotFoundError
-from c2g_core.data.grasp_export import object_points
 from c2g_core.geometry.contact import compute_contact_map
 from c2g_core.hand import default_hand
+from c2g_core.objects import build_recipe_mesh, procedural_recipe
+from c2g_core.objects.catalog import CatalogEntry, write_entries
 from c2g_core.structs import GraspSample
 
 N = 256
@@ -30,7 +30,7 @@ def hand():
 
 def _grasp_params(hand, recipe, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Parameters placing the default hand's index tip 2 mm off the object's +x side."""
-    mesh = make_object_mesh(recipe)
+    mesh = build_recipe_mesh(recipe)
     go = rng.normal(0, 0.5, 3).astype(np.float32)
     hp = rng.normal(0, 0.1, 45).astype(np.float32)
     out = hand(torch.from_numpy(go)[None], torch.from_numpy(hp)[None])
@@ -98,7 +98,7 @@ def test_samples_match_their_definition(synth, hand, tmp_path) -> None:
         np.testing.assert_allclose(s.contact, expected.numpy(), atol=1e-6)
         assert 0.0 <= s.contact.min() and s.contact.max() <= 1.0 and s.contact.max() > 0.05  # hand is near
     # the points lie on the centred catalog mesh and are the ones `c2g data export` writes
-    mesh = make_object_mesh(RECIPES[0])
+    mesh = build_recipe_mesh(RECIPES[0])
     dist = np.abs(mesh.nearest.signed_distance(ds[0].points[:32].astype(np.float64)))
     assert dist.max() < 1e-6
     points, normals = object_points(mesh, RECIPES[0].object_id, N, seed=0)
@@ -121,7 +121,7 @@ def test_deterministic_and_cached(synth, hand, tmp_path, monkeypatch) -> None:
     def boom(*args, **kwargs):
         raise AssertionError("recomputed despite the cache")
 
-    monkeypatch.setattr(datasets_mod, "make_object_mesh", boom)
+    monkeypatch.setattr(datasets_mod, "build_recipe_mesh", boom)
     monkeypatch.setattr(datasets_mod, "compute_contact_map", boom)
     again = _dataset(synth, hand, cache)
     for a, b in zip(items, (again[i] for i in range(len(again)))):

@@ -13,8 +13,7 @@ import torch
 import trimesh
 
 from c2g_core.checkpoint import save_checkpoint
-from c2g_core.data.catalog import read_catalog
-from c2g_core.data.grasp_store import GRASP_COLUMNS, shard_path, write_npz_atomic
+from c2g_core.data.store import GRASP_COLUMNS, shard_path, write_npz_atomic
 from c2g_core.evaluation import (
     PAPER_ROWS,
     EvalConfig,
@@ -32,6 +31,7 @@ from c2g_core.geometry import load_object
 from c2g_core.hand import default_hand
 from c2g_core.networks import Param2Mesh
 from c2g_core.networks.param2mesh import Param2MeshConfig
+from c2g_core.objects.catalog import read_catalog
 from c2g_core.refine import RefineConfig
 from tests.core.scripts.test_generate import write_tiny_checkpoints
 from tests.core.test_pipeline import tiny_encoder

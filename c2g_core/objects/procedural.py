@@ -8,7 +8,7 @@ extra household shapes.
 
 Conventions: the main axis of revolved objects is +z (upright), flat objects
 (cellphone, remote, knife) lie in the xy-plane with their length along x.
-Meshes are not centred here; ``c2g_core.data.objects.make_object_mesh`` centres
+Meshes are not centred here; ``c2g_core.objects.recipes.build_recipe_mesh`` centres
 and validates them.
 """
 
@@ -20,7 +20,7 @@ from collections.abc import Callable
 import numpy as np
 import trimesh
 
-from .shapes import (
+from c2g_core.objects.shapes import (
     cylinder_z,
     difference,
     orient_outward,

@@ -1,7 +1,7 @@
 """Object recipes and their meshes for the C2G-Synth dataset.
 
 An ``ObjectRecipe`` names one object: a procedural (category, seed) pair, or a mesh shipped
-with ``pybullet_data`` referenced by package path plus a uniform scale. ``make_object_mesh``
+with ``pybullet_data`` referenced by package path plus a uniform scale. ``build_recipe_mesh``
 regenerates the mesh from the recipe deterministically (same recipe, bit-identical
 vertices), repairs it where needed, validates it and centres it at its bounding-box centre.
 All lengths are metres.
@@ -21,7 +21,7 @@ from typing import Literal
 import numpy as np
 import trimesh
 
-from .procedural import PROCEDURAL_CATEGORIES, generate_procedural
+from c2g_core.objects.procedural import PROCEDURAL_CATEGORIES, generate_procedural
 
 logger = logging.getLogger(__name__)
 
@@ -134,7 +134,7 @@ def resolve_package_path(path: str) -> Path:
     return Path(pybullet_data.getDataPath()) / path[len(PYBULLET_PREFIX) :]
 
 
-def make_object_mesh(recipe: ObjectRecipe) -> trimesh.Trimesh:
+def build_recipe_mesh(recipe: ObjectRecipe) -> trimesh.Trimesh:
     """Build, repair, validate and centre the mesh of a recipe.
 
     Args:

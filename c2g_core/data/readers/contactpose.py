@@ -37,12 +37,16 @@ import numpy as np
 import torch
 import trimesh
 
+from c2g_core.data.formats import (
+    DatasetFormatError,
+    DatasetNotFoundError,
+    quaternion_wxyz_to_matrix,
+    rotation_to_axis_angle,
+)
 from c2g_core.geometry.normals import vertex_normals
 from c2g_core.geometry.rotations import axis_angle_to_matrix
 from c2g_core.hand.model import HandModel
 from c2g_core.structs import GraspSample
-
-from .formats import DatasetFormatError, DatasetNotFoundError, quaternion_wxyz_to_matrix, rotation_to_axis_angle
 
 logger = logging.getLogger(__name__)
 

@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from c2g_core.data import grasp_store as gs
-from c2g_core.data import synth_run
-from c2g_core.data.rejudge import REJUDGE_VERSION, RejudgeConfig, rejudge_shard
+from c2g_core.data import store as gs
 from c2g_core.scripts.data import SYNTH_PRESETS
-from tests.core.data.test_synth import _small_test_objects
+from c2g_core.synth import run as synth_run
+from c2g_core.synth.rejudge import REJUDGE_VERSION, RejudgeConfig, rejudge_shard
+from tests.core.synth.test_synth import _small_test_objects
 
 pytest.importorskip("pybullet")
 

@@ -4,7 +4,7 @@ C2G-Synth's physics filter kept grasps on single pybullet runs (gravity −z, th
 the palm). Grasps are stored as parameters, so nothing needs regenerating: for every stored grasp this module poses
 the hand, runs the robust test (:mod:`c2g_core.metrics.robust`) with each of the two gravity directions (the
 palm-out one only where the −z one holds at ``min_hold_rate``) and writes the shard again with the columns of
-:data:`~c2g_core.data.grasp_store.ROBUST_COLUMNS` added and the settings in ``meta_json["rejudge"]``. Every other
+:data:`~c2g_core.data.store.ROBUST_COLUMNS` added and the settings in ``meta_json["rejudge"]``. Every other
 array keeps its bytes, so ``c2g data verify`` remakes a re-judged shard by synthesising it and re-judging the result.
 
 Objects are checkpointed one by one (``<root>/.partial/rejudge/<split>/<shard stem>/<object_id>.npz``), so a killed
@@ -27,14 +27,14 @@ import torch
 from tqdm import tqdm
 
 from c2g_core import metrics
-from c2g_core.data import grasp_store as gs
-from c2g_core.data.catalog import DEFAULT_CATALOG_PATH, read_catalog
-from c2g_core.data.grasp_export import pose_hands
-from c2g_core.data.grasp_filter import palm_normals
-from c2g_core.data.objects import ObjectRecipe, make_object_mesh
-from c2g_core.data.synth import hand_context
+from c2g_core.data import store as gs
+from c2g_core.data.export import pose_hands
 from c2g_core.hand.mano import default_hand
 from c2g_core.metrics.robust import PerturbConfig, prepare_variants, robust_displacements
+from c2g_core.objects.catalog import DEFAULT_CATALOG_PATH, read_catalog
+from c2g_core.objects.recipes import ObjectRecipe, build_recipe_mesh
+from c2g_core.synth.filter import palm_normals
+from c2g_core.synth.optimise import hand_context
 
 logger = logging.getLogger(__name__)
 
@@ -52,7 +52,7 @@ class RejudgeConfig:
     """Seed of the perturbation set."""
     min_hold_rate: float = 0.5
     """Hold rate (−z) a grasp needs before its palm-out test runs (at most the grasp set's bar,
-    :data:`~c2g_core.data.grasp_store.DEFAULT_MIN_HOLD_RATE`, so every grasp that may be kept has both rates)."""
+    :data:`~c2g_core.data.store.DEFAULT_MIN_HOLD_RATE`, so every grasp that may be kept has both rates)."""
     workers: int = 2
     """Worker processes (objects run in parallel); 0 runs in this process."""
     progress: bool = True
@@ -85,7 +85,7 @@ def robust_columns(recipe: ObjectRecipe, cols: dict[str, np.ndarray], cfg: Rejud
     out = {name: np.full((k, *shape), np.nan, dtype=dt) for name, (dt, shape) in gs.ROBUST_COLUMNS.items()}
     if not k:
         return out
-    mesh = make_object_mesh(recipe)
+    mesh = build_recipe_mesh(recipe)
     obj = (np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64))
     verts = pose_hands(hand, cols, np.arange(k)).numpy().astype(np.float64)
     faces = hand.faces.numpy()

@@ -9,8 +9,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from c2g_core.data.catalog import read_catalog
-from c2g_core.data.grasp_store import (
+from c2g_core.data.store import (
     ALL_COLUMNS,
     DEFAULT_MIN_HOLD_RATE,
     GRASP_SET_MIN_HOLD_RATE,
@@ -22,6 +21,7 @@ from c2g_core.data.grasp_store import (
     robust_mask,
     select_rows,
 )
+from c2g_core.objects.catalog import read_catalog
 
 
 def summarize_columns(cols: Mapping[str, np.ndarray]) -> dict:

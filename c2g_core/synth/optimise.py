@@ -1,9 +1,9 @@
 """Grasp synthesis for C2G-Synth: batched energy optimisation with annealing, then close-until-contact.
 
 The recipe follows DexGraspNet, tuned for a CPU (docs/dataset_card.md): per object, ``batch`` hands start
-around the inflated convex hull (:mod:`c2g_core.data.grasp_init`); the state (translation, global axis-angle,
+around the inflated convex hull (:mod:`c2g_core.synth.init`); the state (translation, global axis-angle,
 anatomical joint angles box-clamped to the hand's limits) follows an RMSProp-like gradient step on the energy
-of :mod:`c2g_core.data.energies`, and each proposal is accepted per hand by the Metropolis rule at a
+of :mod:`c2g_core.synth.energies`, and each proposal is accepted per hand by the Metropolis rule at a
 temperature that cools over the run. Contact vertices are drawn from the hand's palmar pads, contact 0 always
 on the thumb pad, the others from pools that depend on the hand's template, and are redrawn with a low
 probability per step. A GraspIt-like post-process then bends each finger until it touches the surface
@@ -22,8 +22,6 @@ import trimesh
 from jaxtyping import Float, Int
 from torch import Tensor
 
-from c2g_core.data import energies as en
-from c2g_core.data.grasp_init import TEMPLATE_NAMES, InitConfig, angles_to_pose, initial_hands, template_angles
 from c2g_core.geometry.normals import vertex_normals
 from c2g_core.geometry.sampling import sample_surface_points
 from c2g_core.geometry.sdf import SdfGrid, build_sdf_grid
@@ -31,6 +29,8 @@ from c2g_core.hand.anatomy import palm_axes
 from c2g_core.hand.lbs import MeanShapeSkinning
 from c2g_core.hand.model import HandModel
 from c2g_core.hand.topology import FINGER_PARTS, INDEX, MIDDLE, PALM, PART_JOINTS, RING, THUMB
+from c2g_core.synth import energies as en
+from c2g_core.synth.init import TEMPLATE_NAMES, InitConfig, angles_to_pose, initial_hands, template_angles
 
 GRASP_TYPES: tuple[str, ...] = ("power", "pinch", "tripod", "precision", "side", "other")
 """Grasp-type labels, assigned from the touching parts by :func:`label_grasp_types`."""

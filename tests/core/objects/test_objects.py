@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from c2g_core.data import (
+from c2g_core.objects import (
     OBMAN_CATEGORIES,
     PROCEDURAL_CATEGORIES,
     CatalogConfig,
@@ -17,12 +17,12 @@ from c2g_core.data import (
     ObjectRecipe,
     blob_recipe,
     build_catalog_entries,
-    make_object_mesh,
+    build_recipe_mesh,
     named_recipe,
     procedural_recipe,
     read_catalog,
 )
-from c2g_core.data.catalog import (
+from c2g_core.objects.catalog import (
     DEFAULT_CATALOG_PATH,
     SPLITS,
     group_by_split,
@@ -52,18 +52,18 @@ def test_categories_cover_obman() -> None:
 @pytest.mark.parametrize("category", PROCEDURAL_CATEGORIES)
 def test_procedural_valid(category: str) -> None:
     for seed in SEEDS:
-        mesh = make_object_mesh(procedural_recipe(category, seed))
+        mesh = build_recipe_mesh(procedural_recipe(category, seed))
         _assert_valid(mesh)
         assert len(mesh.faces) <= 3000
 
 
 @pytest.mark.parametrize("category", PROCEDURAL_CATEGORIES)
 def test_procedural_deterministic_and_seed_dependent(category: str) -> None:
-    a = make_object_mesh(procedural_recipe(category, 5))
-    b = make_object_mesh(procedural_recipe(category, 5))
+    a = build_recipe_mesh(procedural_recipe(category, 5))
+    b = build_recipe_mesh(procedural_recipe(category, 5))
     assert np.array_equal(a.vertices, b.vertices)
     assert np.array_equal(a.faces, b.faces)
-    c = make_object_mesh(procedural_recipe(category, 6))
+    c = build_recipe_mesh(procedural_recipe(category, 6))
     assert not np.allclose(a.extents, c.extents)
 
 
@@ -77,13 +77,13 @@ def test_procedural_deterministic_and_seed_dependent(category: str) -> None:
 )
 def test_category_size_ranges(category: str, lo: tuple, hi: tuple) -> None:
     for seed in SEEDS:
-        ext = make_object_mesh(procedural_recipe(category, seed)).extents
+        ext = build_recipe_mesh(procedural_recipe(category, seed)).extents
         assert np.all(ext >= np.array(lo) - 1e-6) and np.all(ext <= np.array(hi) + 1e-6), ext
 
 
 @pytest.mark.parametrize("category", ["mug", "bowl", "wineglass"])
 def test_hollow_objects_have_a_cavity(category: str) -> None:
-    mesh = make_object_mesh(procedural_recipe(category, 3))
+    mesh = build_recipe_mesh(procedural_recipe(category, 3))
     # A real cavity: the volume is well below that of the convex hull.
     assert mesh.volume < 0.75 * mesh.convex_hull.volume
     # A point on the revolution axis, three quarters up, is empty (the mug's handle shifts
@@ -95,28 +95,28 @@ def test_hollow_objects_have_a_cavity(category: str) -> None:
 
 @pytest.mark.parametrize("name", ["mug", "duck", "bunny", "torus", "toy_cube", "toy_prism"])
 def test_named_pybullet_objects(name: str) -> None:
-    mesh = make_object_mesh(named_recipe(name))
+    mesh = build_recipe_mesh(named_recipe(name))
     _assert_valid(mesh)
-    again = make_object_mesh(named_recipe(name))
+    again = build_recipe_mesh(named_recipe(name))
     assert np.array_equal(mesh.vertices, again.vertices)
 
 
 def test_pybullet_mug_is_repaired() -> None:
-    mesh = make_object_mesh(named_recipe("mug"))
+    mesh = build_recipe_mesh(named_recipe("mug"))
     assert 200e-6 < mesh.volume < 260e-6  # about 227 cm^3 with a real cavity
     assert mesh.volume < 0.6 * mesh.convex_hull.volume
 
 
 @pytest.mark.parametrize("index", [0, 42, 121, 500, 999])
 def test_blobs_load_as_unions(index: int) -> None:
-    mesh = make_object_mesh(blob_recipe(index))
+    mesh = build_recipe_mesh(blob_recipe(index))
     _assert_valid(mesh)
 
 
 @pytest.mark.parametrize("index", [168, 295, 824])
 def test_bad_blobs_are_rejected(index: int) -> None:
     with pytest.raises(ObjectMeshError):
-        make_object_mesh(blob_recipe(index))
+        build_recipe_mesh(blob_recipe(index))
 
 
 def test_recipe_is_frozen_and_hashable() -> None:
@@ -186,7 +186,7 @@ def test_shipped_catalog() -> None:
     rng = np.random.default_rng(0)
     for k in rng.choice(len(entries), size=24, replace=False):
         entry = entries[int(k)]
-        mesh = make_object_mesh(entry.recipe)
+        mesh = build_recipe_mesh(entry.recipe)
         np.testing.assert_allclose(mesh.extents, entry.extents, atol=2e-6)
         np.testing.assert_allclose(mesh.volume, entry.volume, rtol=1e-5, atol=1e-9)
         assert len(mesh.faces) == entry.num_faces

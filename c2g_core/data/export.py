@@ -15,12 +15,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from c2g_core.data import grasp_store as gs
-from c2g_core.data.catalog import DEFAULT_CATALOG_PATH, read_catalog
-from c2g_core.data.objects import make_object_mesh
+from c2g_core.data import store as gs
 from c2g_core.geometry.contact import compute_contact_map
 from c2g_core.geometry.sampling import sample_surface_points
 from c2g_core.hand.model import HandModel
+from c2g_core.objects.catalog import DEFAULT_CATALOG_PATH, read_catalog
+from c2g_core.objects.recipes import build_recipe_mesh
 
 METRIC_COLUMNS = ("grasp_type", "vol_cm3", "depth_cm", "sd_cm", "sd_palm_cm", "eps", "dirs_held")
 
@@ -53,7 +53,7 @@ def export_split(
     """Export the first ``limit`` objects of a split's grasp set; returns the written object folders.
 
     ``min_grasps`` leaves out objects with fewer grasps (default: the split's rule,
-    :func:`~c2g_core.data.grasp_store.min_grasps_per_object`; 1 exports every object that has a grasp);
+    :func:`~c2g_core.data.store.min_grasps_per_object`; 1 exports every object that has a grasp);
     ``min_hold_rate`` leaves out re-judged grasps below that robust hold rate (None keeps them).
     """
     cols = gs.load_split_grasps(root, split, min_grasps, min_hold_rate)
@@ -63,7 +63,7 @@ def export_split(
         ids = ids[:limit]
     written = []
     for oid in ids:
-        mesh = make_object_mesh(recipes[oid])
+        mesh = build_recipe_mesh(recipes[oid])
         idx = np.nonzero(cols["object_id"] == oid)[0]
         verts = pose_hands(hand, cols, idx)
         pts, nrm = object_points(mesh, oid, num_points)

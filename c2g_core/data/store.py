@@ -63,7 +63,7 @@ ROBUST_COLUMNS: dict[str, tuple[str, tuple[int, ...]]] = {
     "hold_rate_palm": ("float32", ()),
     "sd_median_cm": ("float32", ()),
 }
-"""Columns of the robust simulation test (:mod:`c2g_core.data.rejudge`): the hold rate with gravity along −z and
+"""Columns of the robust simulation test (:mod:`c2g_core.synth.rejudge`): the hold rate with gravity along −z and
 with gravity pulling the object out of the palm (NaN where not run), and the median −z displacement, cm. A shard
 made before the robust test has none of them until it is re-judged; readers then see NaN ("not judged")."""
 ALL_COLUMNS = {**GRASP_COLUMNS, **ROBUST_COLUMNS}

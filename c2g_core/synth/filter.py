@@ -15,7 +15,7 @@ reason):
 With ``robust_runs > 0`` tests 5 and 6 are the robust test instead (:mod:`c2g_core.metrics.robust`): the grasp must
 hold (SD < ``max_sd_cm``) in at least ``min_hold_rate`` of ``robust_runs`` perturbed simulations, with gravity −z
 and then palm-out; the canonical single run is still recorded as ``sd_cm``. 0 (the default) is the single-run
-filter that made the shards of ``c2g-synth-1``; their hold rates are added afterwards (:mod:`c2g_core.data.rejudge`).
+filter that made the shards of ``c2g-synth-1``; their hold rates are added afterwards (:mod:`c2g_core.synth.rejudge`).
 
 Kept grasps also get the number of the six axis gravity directions under which the 35-step SD stays below
 ``max_sd_cm`` (recorded, not filtered on: a static, non-squeezing hand rarely holds in all six).

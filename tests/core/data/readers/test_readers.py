@@ -17,14 +17,14 @@ import torch
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from c2g_core.data.contactpose import (
+from c2g_core.data.formats import DatasetFormatError, DatasetNotFoundError, HandFitError, fit_rigid
+from c2g_core.data.readers.contactpose import (
     ContactPoseDataset,
     fit_sigmoid,
     list_contactpose_grasps,
     read_contactpose_sample,
 )
-from c2g_core.data.formats import DatasetFormatError, DatasetNotFoundError, HandFitError, fit_rigid
-from c2g_core.data.obman import (
+from c2g_core.data.readers.obman import (
     OBMAN_CAM_EXTR,
     ObManDataset,
     UnsafeDatasetPickleError,

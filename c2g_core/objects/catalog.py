@@ -8,12 +8,11 @@ extents, volume, face count); ``read_catalog`` reads it back as recipes per spli
 
 Rebuild the shipped catalog with::
 
-    python -m c2g_core.data.make_catalog --out assets/data/objects.json
+    c2g data catalog --out assets/data/objects.json
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import logging
@@ -25,17 +24,16 @@ import numpy as np
 from tqdm import tqdm
 
 from c2g_core.assets import DEFAULT_CATALOG_PATH
-
-from .objects import (
+from c2g_core.objects.procedural import PROCEDURAL_CATEGORIES
+from c2g_core.objects.recipes import (
     PYBULLET_NAMED,
     ObjectMeshError,
     ObjectRecipe,
     blob_recipe,
-    make_object_mesh,
+    build_recipe_mesh,
     named_recipe,
     procedural_recipe,
 )
-from .procedural import PROCEDURAL_CATEGORIES
 
 logger = logging.getLogger(__name__)
 
@@ -93,7 +91,7 @@ class CatalogEntry:
 
 def _measure(recipe: ObjectRecipe, split: str) -> CatalogEntry:
     """Build the mesh of ``recipe`` and return its catalog entry (raises ``ObjectMeshError``)."""
-    mesh = make_object_mesh(recipe)
+    mesh = build_recipe_mesh(recipe)
     extents = tuple(round(float(e), 6) for e in mesh.extents)
     return CatalogEntry(recipe, split, extents, round(float(mesh.volume), 9), len(mesh.faces))  # type: ignore[arg-type]
 
@@ -251,13 +249,3 @@ def read_catalog_entries(path: str | Path = DEFAULT_CATALOG_PATH) -> list[Catalo
 def read_catalog(path: str | Path = DEFAULT_CATALOG_PATH) -> dict[str, list[ObjectRecipe]]:
     """Read a catalog JSON as ``{"train": [...], "val": [...], "test": [...]}`` recipes."""
     return group_by_split(read_catalog_entries(path))
-
-
-def main(argv: Sequence[str] | None = None) -> None:
-    """Rebuild the object catalog JSON."""
-    parser = argparse.ArgumentParser(description=main.__doc__)
-    parser.add_argument("--out", type=Path, default=DEFAULT_CATALOG_PATH, help="output JSON path")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the draw")
-    args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    write_catalog(args.out, seed=args.seed)

@@ -12,19 +12,19 @@ import pytest
 import torch
 import trimesh
 
-from c2g_core.data import energies as en
-from c2g_core.data import grasp_store as gs
-from c2g_core.data import synth_run
-from c2g_core.data.catalog import read_catalog, read_catalog_entries
-from c2g_core.data.grasp_export import export_split
-from c2g_core.data.grasp_init import InitConfig, angles_to_pose, hand_frame, initial_hands
-from c2g_core.data.synth import OptimConfig, hand_context, label_grasp_types
+from c2g_core.data import store as gs
+from c2g_core.data.export import export_split
 from c2g_core.geometry.normals import vertex_normals
 from c2g_core.geometry.rotations import axis_angle_to_matrix
 from c2g_core.geometry.sdf import build_sdf_grid
 from c2g_core.hand import anatomy, default_hand
 from c2g_core.hand.lbs import MeanShapeSkinning
+from c2g_core.objects.catalog import read_catalog, read_catalog_entries
 from c2g_core.scripts.data import SYNTH_PRESETS
+from c2g_core.synth import energies as en
+from c2g_core.synth import run as synth_run
+from c2g_core.synth.init import InitConfig, angles_to_pose, hand_frame, initial_hands
+from c2g_core.synth.optimise import OptimConfig, hand_context, label_grasp_types
 
 
 @pytest.fixture(scope="module")
@@ -300,7 +300,7 @@ def test_a_worker_pool_across_shards_makes_the_same_bytes(smoke_cfg, tmp_path: P
 
 def test_a_second_seed_is_a_second_pass_next_to_the_first(smoke_shard: Path, smoke_cfg, tmp_path: Path) -> None:
     from c2g_core.data.datasets import C2GSynthDataset
-    from c2g_core.data.grasp_stats import summarize_split
+    from c2g_core.data.stats import summarize_split
 
     root = tmp_path / "grasps"
     (root / "test").mkdir(parents=True)
@@ -380,7 +380,7 @@ def test_optim_config_defaults_follow_the_lessons() -> None:
 
 
 def test_stats_summarise_the_smoke_shard(smoke_shard: Path, capsys) -> None:
-    from c2g_core.data.grasp_stats import summarize_split
+    from c2g_core.data.stats import summarize_split
     from c2g_core.scripts.data import StatsCommand, print_stats
 
     cols = gs.read_npz(smoke_shard)
@@ -402,7 +402,7 @@ def test_stats_summarise_the_smoke_shard(smoke_shard: Path, capsys) -> None:
 
 
 def test_approach_sides_and_their_spread() -> None:
-    from c2g_core.data.grasp_stats import approach_sides, approach_summary
+    from c2g_core.data.stats import approach_sides, approach_summary
 
     palmar = np.array([0.0, 0.0, 1.0])  # palm faces +z at rest
     orient = np.array([[0.0, 0.0, 0.0], [np.pi, 0.0, 0.0], [0.0, np.pi / 2, 0.0]])
@@ -420,7 +420,7 @@ def test_approach_sides_and_their_spread() -> None:
 
 
 def test_coverage_counts_objects_at_each_bar() -> None:
-    from c2g_core.data.grasp_stats import coverage
+    from c2g_core.data.stats import coverage
 
     cols = {"object_id": np.array(["a"] * 25 + ["b"] * 12 + ["c"] * 3 + ["z"] * 40)}  # z: not in the split
     r = coverage(cols, ["a", "b", "c", "d"])

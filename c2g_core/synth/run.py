@@ -30,14 +30,14 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from c2g_core.data import grasp_store as gs
-from c2g_core.data.catalog import DEFAULT_CATALOG_PATH, read_catalog
-from c2g_core.data.grasp_filter import REJECT_REASONS, FilterConfig, filter_grasps, palm_normals
-from c2g_core.data.grasp_init import TEMPLATE_NAMES, InitConfig
-from c2g_core.data.objects import ObjectRecipe, make_object_mesh
-from c2g_core.data.rejudge import RejudgeConfig, rejudge_shard
-from c2g_core.data.synth import GRASP_TYPES, CloseConfig, OptimConfig, hand_context, object_sdf, synthesize_batch
+from c2g_core.data import store as gs
 from c2g_core.hand.mano import default_hand
+from c2g_core.objects.catalog import DEFAULT_CATALOG_PATH, read_catalog
+from c2g_core.objects.recipes import ObjectRecipe, build_recipe_mesh
+from c2g_core.synth.filter import REJECT_REASONS, FilterConfig, filter_grasps, palm_normals
+from c2g_core.synth.init import TEMPLATE_NAMES, InitConfig
+from c2g_core.synth.optimise import GRASP_TYPES, CloseConfig, OptimConfig, hand_context, object_sdf, synthesize_batch
+from c2g_core.synth.rejudge import RejudgeConfig, rejudge_shard
 
 logger = logging.getLogger(__name__)
 
@@ -164,7 +164,7 @@ def synthesize_object(recipe: ObjectRecipe, cfg: SynthConfig) -> tuple[dict[str,
     if not _WORKER:
         _worker_init(cfg.torch_threads)
     hand, ctx = _WORKER["hand"], _WORKER["ctx"]
-    mesh = make_object_mesh(recipe)
+    mesh = build_recipe_mesh(recipe)
     optim = dataclasses.replace(cfg.optim, iterations=cfg.iterations)
     sdf = object_sdf(mesh, optim)
     rows: list[dict[str, np.ndarray]] = []
@@ -391,7 +391,7 @@ def verify_shard(path: Path, workers: int = 2, catalog: Path = DEFAULT_CATALOG_P
 
     The shard is remade from scratch in a temporary folder (``work_dir``, or one under the system temp dir),
     with the recorded config, seed, shard index and objects; a re-judged shard (``meta_json["rejudge"]``) is then
-    re-judged with its recorded settings (:mod:`c2g_core.data.rejudge`).
+    re-judged with its recorded settings (:mod:`c2g_core.synth.rejudge`).
 
     Returns:
         The names of the arrays that differ (``meta_json`` included); empty when the files are byte-identical.

@@ -39,15 +39,7 @@ import numpy as np
 import torch
 import trimesh
 
-from c2g_core.geometry.contact import compute_contact_map
-from c2g_core.geometry.repair import clean_mesh
-from c2g_core.geometry.rotations import axis_angle_to_matrix
-from c2g_core.geometry.sampling import sample_surface_points
-from c2g_core.hand.mano import RestrictedUnpickler, UnsafePickleError, numpy_reconstruct
-from c2g_core.hand.model import HandModel
-from c2g_core.structs import GraspSample
-
-from .formats import (
+from c2g_core.data.formats import (
     DatasetFormatError,
     DatasetNotFoundError,
     HandFitError,
@@ -55,6 +47,13 @@ from .formats import (
     polar_rotation,
     rotation_to_axis_angle,
 )
+from c2g_core.geometry.contact import compute_contact_map
+from c2g_core.geometry.repair import clean_mesh
+from c2g_core.geometry.rotations import axis_angle_to_matrix
+from c2g_core.geometry.sampling import sample_surface_points
+from c2g_core.hand.mano import RestrictedUnpickler, UnsafePickleError, numpy_reconstruct
+from c2g_core.hand.model import HandModel
+from c2g_core.structs import GraspSample
 
 logger = logging.getLogger(__name__)
 
