@@ -18,11 +18,11 @@ import logging
 from pathlib import Path
 
 import numpy as np
-import point_cloud_utils as pcu
 import torch
 from jaxtyping import Float, Int
 from torch import Tensor
 
+from c2g_core.geometry.distance import plain_mesh_arrays, signed_distance
 from c2g_core.geometry.objects import ObjectMesh
 
 logger = logging.getLogger(__name__)
@@ -90,14 +90,6 @@ class SdfGrid:
         return s * sdf
 
 
-def _mesh_arrays(
-    obj: ObjectMesh | tuple[Float[np.ndarray, "num_verts 3"], Int[np.ndarray, "num_faces 3"]],
-) -> tuple[np.ndarray, np.ndarray]:
-    vertices, faces = (obj.vertices, obj.faces) if isinstance(obj, ObjectMesh) else obj
-    # point-cloud-utils misreads trimesh's TrackedArray; pass plain contiguous copies.
-    return np.array(vertices, dtype=np.float64, order="C"), np.array(faces, dtype=np.int64, order="C")
-
-
 def signed_distance_exact(
     points: Float[np.ndarray, "num_points 3"],
     vertices: Float[np.ndarray, "num_verts 3"],
@@ -113,10 +105,7 @@ def signed_distance_exact(
     Returns:
         Signed distances, float64.
     """
-    v, f = _mesh_arrays((vertices, faces))
-    p = np.array(points, dtype=np.float64, order="C")
-    sdf, _, _ = pcu.signed_distance_to_mesh(p, v, f)
-    return np.asarray(sdf, dtype=np.float64)
+    return signed_distance(points, vertices, faces, refine_magnitude=False)[0]
 
 
 def build_sdf_grid(
@@ -141,7 +130,8 @@ def build_sdf_grid(
     """
     if resolution < 2:
         raise ValueError(f"resolution must be >= 2, got {resolution}")
-    v, f = _mesh_arrays(obj)
+    vertices, faces = (obj.vertices, obj.faces) if isinstance(obj, ObjectMesh) else obj
+    v, f = plain_mesh_arrays(vertices, faces)
     lo = v.min(axis=0) - padding
     hi = v.max(axis=0) + padding
     cache_file = None

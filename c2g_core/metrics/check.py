@@ -12,7 +12,7 @@ import numpy as np
 import torch
 from jaxtyping import Bool, Float, Int
 
-from c2g_core.metrics._mesh import MeshLike
+from c2g_core.metrics.arrays import MeshLike
 from c2g_core.metrics.contact import grasps_in_contact
 from c2g_core.metrics.penetration import PenetrationConfig, measure_penetration
 from c2g_core.metrics.robust import PerturbConfig, prepare_variants, robust_displacements

@@ -11,7 +11,8 @@ import numpy as np
 import torch
 from jaxtyping import Bool, Float
 
-from c2g_core.metrics._mesh import MeshLike, as_float64, mesh_arrays, signed_distance
+from c2g_core.geometry.distance import signed_distance
+from c2g_core.metrics.arrays import MeshLike, as_float64, mesh_arrays
 
 CONTACT_THRESHOLD_M = 0.005
 """GraspTTA's contact tolerance, metres."""

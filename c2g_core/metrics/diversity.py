@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from jaxtyping import Float
 
-from c2g_core.metrics._mesh import as_float64
+from c2g_core.metrics.arrays import as_float64
 
 
 def grasp_diversity(

@@ -33,7 +33,8 @@ import torch
 from jaxtyping import Float, Int
 from scipy.spatial import ConvexHull, QhullError
 
-from c2g_core.metrics._mesh import MeshLike, as_float64, as_int64, mesh_arrays, signed_distance
+from c2g_core.geometry.distance import signed_distance
+from c2g_core.metrics.arrays import MeshLike, as_float64, as_int64, mesh_arrays
 
 logger = logging.getLogger(__name__)
 

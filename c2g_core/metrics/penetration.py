@@ -28,7 +28,8 @@ import torch
 import trimesh
 from jaxtyping import Float, Int
 
-from c2g_core.metrics._mesh import MeshLike, as_float64, as_int64, mesh_arrays, mesh_key, signed_distance
+from c2g_core.geometry.distance import signed_distance
+from c2g_core.metrics.arrays import MeshLike, as_float64, as_int64, mesh_arrays, mesh_key
 
 logger = logging.getLogger(__name__)
 

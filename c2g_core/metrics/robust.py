@@ -36,7 +36,7 @@ from jaxtyping import Float, Int
 from scipy.spatial.transform import Rotation
 from tqdm.auto import tqdm
 
-from c2g_core.metrics._mesh import MeshLike, as_float64, as_int64
+from c2g_core.metrics.arrays import MeshLike, as_float64, as_int64
 from c2g_core.metrics.simulation import (
     PreparedObject,
     SimConfig,

@@ -50,7 +50,8 @@ import trimesh
 from jaxtyping import Float, Int
 from tqdm.auto import tqdm
 
-from c2g_core.metrics._mesh import MeshLike, as_float64, as_int64, mesh_arrays, mesh_key, signed_distance
+from c2g_core.geometry.distance import signed_distance
+from c2g_core.metrics.arrays import MeshLike, as_float64, as_int64, mesh_arrays, mesh_key
 
 if TYPE_CHECKING:
     from types import ModuleType

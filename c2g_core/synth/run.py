@@ -112,12 +112,19 @@ def object_seed(seed: int, object_id: str, round_index: int) -> int:
     return int.from_bytes(h[:8], "little") >> 1
 
 
+ROBUST_FILTER_FIELDS = ("robust_runs", "robust_seed", "min_hold_rate")
+"""Fields of :class:`FilterConfig` a shard records only when its filter used the robust test."""
+
+
 def content_config(cfg: SynthConfig) -> dict:
     """The part of the config that decides shard content (paths and speed settings left out)."""
     d = dataclasses.asdict(cfg)
     for k in ("shard", "out", "work_dir", "workers", "progress", "catalog", "limit_objects", "object_ids",
               "skip_object_ids"):
         d.pop(k)
+    if d["filter"]["robust_runs"] == 0:  # the single-run filter records what it did before the robust test existed
+        for k in ROBUST_FILTER_FIELDS:
+            d["filter"].pop(k)
     return json.loads(json.dumps(d, default=str))
 
 

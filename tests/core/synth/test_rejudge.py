@@ -93,3 +93,13 @@ def test_a_robust_synthesis_filter_stores_hold_rates_and_regenerates(smoke_cfg, 
     assert set(gs.ALL_COLUMNS) <= set(arr)
     assert np.isfinite(arr["hold_rate"]).all() and np.isfinite(arr["sd_median_cm"]).all()
     assert synth_run.verify_shard(path, workers=0, progress=False) == []
+
+
+def test_a_single_run_filter_records_the_settings_it_always_did(smoke_cfg) -> None:
+    """Shards made before the robust test must still regenerate: their recorded settings have no robust fields."""
+    plain = synth_run.content_config(smoke_cfg)
+    assert not set(synth_run.ROBUST_FILTER_FIELDS) & set(plain["filter"])
+    robust = dataclasses.replace(smoke_cfg, filter=dataclasses.replace(smoke_cfg.filter, robust_runs=8))
+    assert set(synth_run.ROBUST_FILTER_FIELDS) <= set(synth_run.content_config(robust)["filter"])
+    again = synth_run.config_from_meta({"version": synth_run.SYNTH_VERSION, "config": plain})
+    assert synth_run.content_config(again) == plain and again.filter == smoke_cfg.filter

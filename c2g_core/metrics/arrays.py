@@ -1,11 +1,11 @@
-"""Private helpers shared by the metrics: array coercion and mesh cache keys."""
+"""Helpers shared by the metrics: array coercion, mesh arrays and mesh cache keys (the signed distance is
+:func:`c2g_core.geometry.distance.signed_distance`)."""
 
 from __future__ import annotations
 
 import hashlib
 
 import numpy as np
-import point_cloud_utils as pcu
 import torch
 from jaxtyping import Float, Int
 
@@ -45,32 +45,3 @@ def mesh_key(vertices: np.ndarray, faces: np.ndarray, extra: str = "") -> str:
     h.update(as_int64(faces).tobytes())
     h.update(extra.encode())
     return h.hexdigest()
-
-
-def signed_distance(
-    points: Float[np.ndarray, "num_points 3"],
-    vertices: Float[np.ndarray, "num_verts 3"],
-    faces: Int[np.ndarray, "num_faces 3"],
-) -> tuple[Float[np.ndarray, " num_points"], Int[np.ndarray, " num_points"], Float[np.ndarray, "num_points 3"]]:
-    """Exact signed distance to a mesh (negative inside), with the closest face and point.
-
-    point-cloud-utils finds the closest triangle and barycentric coordinates exactly and signs by
-    the winding number, but the distance value it returns can be off by micrometres, so the
-    magnitude is recomputed from the closest point.
-
-    Args:
-        points: Query points, metres.
-        vertices: Mesh vertices (float64, contiguous).
-        faces: Mesh faces (int64, contiguous).
-
-    Returns:
-        ``(signed distances, closest face ids, closest points)``.
-    """
-    p = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
-    if p.shape[0] == 0:
-        return np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros((0, 3))
-    sdf, fid, bary = pcu.signed_distance_to_mesh(p, vertices, faces)
-    fid = np.asarray(fid, dtype=np.int64)
-    closest = (np.asarray(bary, dtype=np.float64)[:, :, None] * vertices[faces[fid]]).sum(axis=1)
-    dist = np.linalg.norm(p - closest, axis=1)
-    return np.where(np.asarray(sdf) < 0, -dist, dist), fid, closest
