@@ -69,6 +69,52 @@ def _with_overrides(cfg: RefineConfig | None, mode: str | None, steps: int | Non
     return dataclasses.replace(cfg, **changes) if changes else cfg
 
 
+@dataclasses.dataclass(frozen=True)
+class EngineConfig:
+    """Which weights and which hand the pipeline runs with (shared by every command that runs it)."""
+
+    checkpoint: Path | None = None
+    """Folder with contact_cvae.safetensors and graspnet.safetensors (param2mesh.safetensors optional); None uses
+    the shipped weights in assets/checkpoints."""
+    hand: str = "default"
+    """'default' for the embedded CC0 hand, or a MANO_RIGHT.pkl / an .npz made by `c2g convert-mano`."""
+    num_points: int = 2048
+    """Object surface points sampled for the networks and the contact maps."""
+    sdf_resolution: int = 64
+    """Resolution of the object SDF grid used by the refinement losses."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SamplingConfig:
+    """How many grasps to make for an object and how (shared by every command that makes grasps)."""
+
+    num_grasps: int = 8
+    """Grasps K to return (one per sampled contact map)."""
+    seed: int = 0
+    """Seed of the latent samples; the same seed gives the same grasps."""
+    candidates: int = 1
+    """Hands made per grasp returned (M): with M > 1, M·K hands are made and the K that rank best kept (penetration
+    volume under 5 cm³ first, then the grip loss; not in the paper). 1 is the paper's pipeline."""
+    refine: RefineConfig = RefineConfig()
+    """Refinement of GraspNet's hands (mode pap, global or none; steps, learning rate, loss weights, selection)."""
+
+
+def load_hand(spec: str) -> HandModel:
+    """The hand of an :class:`EngineConfig`: the embedded default hand, or a MANO model file."""
+    if spec == "default":
+        return default_hand()
+    from c2g_core.hand import load_mano  # noqa: PLC0415  (reads a user's MANO file only when asked)
+
+    return load_mano(spec, flat_hand_mean=True)
+
+
+def load_engine(cfg: EngineConfig = EngineConfig()) -> GraspEngine:
+    """The engine of ``cfg``: its weights and hand loaded, its SDF resolution set."""
+    engine = GraspEngine.from_pretrained(cfg.checkpoint, hand=load_hand(cfg.hand))
+    engine.sdf_resolution = cfg.sdf_resolution
+    return engine
+
+
 class GraspEngine:
     """Stage 1 (ContactCVAE), stage 2 (GraspNet) and stage 3 (refinement) behind one object.
 
@@ -230,18 +276,25 @@ class GraspEngine:
 
     # ------------------------------------------------------------------ everything
     def synthesize(
-        self, obj: ObjectMesh, k: int, seed: int = 0, mode: Literal["pap", "global", "none"] | None = None,
-        steps: int | None = None, cfg: RefineConfig | None = None, on_step=None, candidates: int = 1,
+        self, obj: ObjectMesh, cfg: SamplingConfig | None = None, *, k: int | None = None, seed: int | None = None,
+        mode: Literal["pap", "global", "none"] | None = None, steps: int | None = None, candidates: int | None = None,
+        on_step=None,
     ) -> GraspResult:  # fmt: skip
-        """Sample ``k`` contact maps, predict a hand for each and refine them; numpy in, numpy out.
+        """Sample contact maps, predict a hand for each and refine them; numpy in, numpy out.
 
-        ``mode`` and ``steps``, when given, replace those of ``cfg`` (default :class:`RefineConfig`: PAP, 200 steps).
-
-        With ``candidates`` = M > 1, M·k hands are made and the best k kept, best first, ranked without simulation
-        by :func:`c2g_core.refine.ranking.rank_grasps` (penetration volume under 5 cm³, then the grip loss). M = 1
-        is the paper's pipeline. ``on_step(step, params, terms)`` is called after every refinement step (e.g. for a
-        progress bar).
+        ``cfg`` says how many grasps (``num_grasps``), the seed, the candidates per kept grasp and the refinement;
+        the keywords, when given, replace its fields (``k`` is ``num_grasps``; ``mode`` and ``steps`` those of
+        ``cfg.refine``). With ``candidates`` = M > 1, M·k hands are made and the best k kept, best first, ranked
+        without simulation by :func:`c2g_core.refine.ranking.rank_grasps` (penetration volume under 5 cm³, then the
+        grip loss). M = 1 is the paper's pipeline. ``on_step(step, params, terms)`` is called after every refinement
+        step (e.g. for a progress bar).
         """
+        cfg = cfg if cfg is not None else SamplingConfig()
+        changes = {n: v for n, v in (("num_grasps", k), ("seed", seed), ("candidates", candidates)) if v is not None}
+        cfg = dataclasses.replace(cfg, **changes, refine=_with_overrides(cfg.refine, mode, steps))
+        k, seed, candidates = cfg.num_grasps, cfg.seed, cfg.candidates
+        if k < 1:
+            raise ValueError(f"num_grasps must be >= 1, got {k}")
         if candidates < 1:
             raise ValueError(f"candidates must be >= 1, got {candidates}")
         timings: dict[str, float] = {}
@@ -253,8 +306,7 @@ class GraspEngine:
         pred = self.predict_grasp(obj, contact)
         timings["graspnet_s"] = time.perf_counter() - t
         t = time.perf_counter()
-        cfg = _with_overrides(cfg, mode, steps)
-        res = self.refine(obj, contact, pred.params, record=False, cfg=cfg, on_step=on_step)
+        res = self.refine(obj, contact, pred.params, record=False, cfg=cfg.refine, on_step=on_step)
         timings["refine_s"] = time.perf_counter() - t
         verts = self.hand_vertices(res.params)
         p = res.params.to_numpy()

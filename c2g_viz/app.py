@@ -50,7 +50,7 @@ class ViewerApp:
             object_name=object_label,
             seed_a=seed_a,
             seed_b=seed_b,
-            refine_steps=cfg.refine_steps,
+            refine_steps=cfg.refine.steps,
             gif_frames=cfg.gif_frames,
         )
         self.sessions: dict[int, ClientSession] = {}

@@ -7,9 +7,12 @@ import logging
 import sys
 import time
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import tyro
+
+from c2g_core.pipeline import EngineConfig
+from c2g_core.refine import RefineConfig
 
 log = logging.getLogger("c2g_viz")
 
@@ -22,24 +25,16 @@ class VizConfig:
 
     object: str = "mug"
     """Object mesh (.obj .ply .stl .off .glb) or the bare name of a bundled object (mug, duck, bunny, ...)."""
-    checkpoint: Path | None = None
-    """Folder with contact_cvae.safetensors and graspnet.safetensors; None uses the shipped assets/checkpoints."""
-    hand: str = "default"
-    """'default' for the embedded CC0 hand, or a path to MANO_RIGHT.pkl / an .npz from `c2g convert-mano`."""
     host: str = "127.0.0.1"
     """Address to listen on. Anything but the loopback address exposes the viewer to your network (warned)."""
     port: int = 8080
     """Port to listen on (viser tries the next ones if it is taken; the printed URL is the real one)."""
-    num_points: int = 2048
-    """Surface points sampled on each object (the N the networks see)."""
     seed_a: int = 0
     """Seed of the first latent code z_A."""
     seed_b: int = 1
     """Seed of the second latent code z_B."""
     interpolation: Literal["linear", "slerp"] = "linear"
     """Latent interpolation of --export-gif."""
-    refine_steps: int = 200
-    """Initial number of refinement iterations in the "Refinement" folder."""
     export_gif: Path | None = None
     """Write the A → B interpolation to this GIF and exit (offscreen: no server, no browser)."""
     frames: int = 24
@@ -52,18 +47,17 @@ class VizConfig:
     """Largest mesh accepted by "Load object"."""
     shadows: bool = True
     """Shadows in the browser view (turn off for slow software-GL browsers)."""
+    refine: RefineConfig = RefineConfig()
+    """Refinement settings of "Run refinement" (its steps are the panel's initial "Steps"; the panel sets the mode)."""
+    engine: Annotated[EngineConfig, tyro.conf.arg(name="")] = EngineConfig()
+    """Weights and hand."""
 
 
 def _load_engine(cfg: VizConfig):
-    from c2g_core.pipeline import GraspEngine  # noqa: PLC0415
+    from c2g_core.pipeline import load_engine  # noqa: PLC0415
 
-    hand = None
-    if cfg.hand != "default":
-        from c2g_core.hand import load_mano  # noqa: PLC0415
-
-        hand = load_mano(cfg.hand, flat_hand_mean=True)
     try:
-        return GraspEngine.from_pretrained(cfg.checkpoint, hand=hand)
+        return load_engine(cfg.engine)
     except FileNotFoundError as err:
         sys.exit(f"c2g-viz: cannot load the networks: {err}")
 
@@ -72,7 +66,7 @@ def _load_object(cfg: VizConfig):
     from c2g_core.geometry import ObjectLoadError, load_object  # noqa: PLC0415
 
     try:
-        return load_object(cfg.object, num_points=cfg.num_points)
+        return load_object(cfg.object, num_points=cfg.engine.num_points)
     except ObjectLoadError as err:
         sys.exit(f"c2g-viz: {err}")
 
@@ -111,9 +105,9 @@ def serve(cfg: VizConfig) -> None:
     path = resolve_object_path(cfg.object)
     labels = bundled_labels()
     label = next((k for k, v in labels.items() if v == path.name and path.parent.name == "objects"), path.stem)
-    scfg = SessionConfig(refine_steps=cfg.refine_steps, gif_frames=cfg.frames, gif_size=min(cfg.size, 512),
+    scfg = SessionConfig(refine=cfg.refine, gif_frames=cfg.frames, gif_size=min(cfg.size, 512),
                          gif_backend=cfg.renderer, max_upload_bytes=int(cfg.max_upload_mb * 1e6),
-                         num_points=cfg.num_points)  # fmt: skip
+                         num_points=cfg.engine.num_points)  # fmt: skip
     server = viser.ViserServer(host=cfg.host, port=cfg.port, label="c2g-viz", verbose=False)
     ViewerApp(server, engine, obj, label, scfg, seed_a=cfg.seed_a, seed_b=cfg.seed_b, shadows=cfg.shadows,
               object_source=str(path))  # fmt: skip

@@ -23,6 +23,7 @@ from c2g_core.geometry import ObjectMesh, load_object
 from c2g_core.hand.topology import FINGER_PARTS, PART_NAMES
 from c2g_core.metrics import check_grasps
 from c2g_core.pipeline import GraspEngine
+from c2g_core.refine import RefineConfig
 from c2g_core.structs import HandParams
 from c2g_viz import export, scene
 from c2g_viz.colors import REFINED_HAND_RGB, STATE_RGB, part_states
@@ -41,8 +42,9 @@ ALPHA_STOPS = 100  # the "A → B" slider has step 1 / ALPHA_STOPS
 class SessionConfig:
     """Settings shared by every client session."""
 
-    refine_steps: int = 200
-    """Initial value of the refinement "Steps"."""
+    refine: RefineConfig = RefineConfig()
+    """Refinement settings ("Run refinement" sets the mode and the steps from the panel; its steps are the initial
+    "Steps")."""
     gif_frames: int = 24
     """Initial number of frames of "Export GIF"."""
     gif_size: int = 384
@@ -404,8 +406,8 @@ class ClientSession:
 
         params = HandParams.from_numpy(*(frame.params[k][None] for k in ("global_orient", "hand_pose", "transl")))
         try:
-            res = self.engine.refine(obj, frame.contact[None], params, mode=mode, steps=steps, record=True,
-                                     on_step=on_step)  # type: ignore[arg-type]  # fmt: skip
+            cfg = dataclasses.replace(self.cfg.refine, mode=mode, steps=steps)  # type: ignore[arg-type]
+            res = self.engine.refine(obj, frame.contact[None], params, record=True, cfg=cfg, on_step=on_step)
         finally:
             if note is not None:
                 note.remove()

@@ -23,7 +23,7 @@ import trimesh
 
 from c2g_core.evaluation import EvalConfig, Row, RowContext, register_row, run_eval
 from c2g_core.hand.anatomy import anatomical_angles
-from c2g_core.pipeline import GraspEngine
+from c2g_core.pipeline import EngineConfig, GraspEngine
 from c2g_core.structs import HandParams
 from c2g_core.synth import optimise as synth
 
@@ -88,8 +88,8 @@ def main() -> None:
     args = ap.parse_args()
     keys = [_register(name, source, kw, 10 + i) for i, (name, source, kw) in enumerate(VARIANTS)]
     cfg = EvalConfig(objects=tuple(args.objects), grasps_per_object=args.grasps_per_object,
-                     rows=("wo-pap", "pap", *keys), workers=args.workers, checkpoint=args.checkpoint, out=args.out,
-                     robust_runs=args.robust_runs)  # fmt: skip
+                     rows=("wo-pap", "pap", *keys), workers=args.workers, out=args.out,
+                     engine=EngineConfig(checkpoint=args.checkpoint), robust_runs=args.robust_runs)  # fmt: skip
     results = run_eval(cfg).to_dict()
     print("| row | Dep (cm) | Vol (cm³) | SD (cm) | CR (%) | GSR (%) |\n|---|---:|---:|---:|---:|---:|")
     for name, r in results["rows"].items():

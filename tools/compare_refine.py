@@ -61,7 +61,8 @@ def main() -> None:
     args = ap.parse_args()
     engine = GraspEngine.from_pretrained(args.checkpoint)
     base = EvalConfig(objects=tuple(args.objects), grasps_per_object=args.grasps_per_object, seed=args.seed,
-                      workers=args.workers, limit_objects=args.limit_objects, checkpoint=args.checkpoint,
+                      workers=args.workers, limit_objects=args.limit_objects,
+                      engine=EngineConfig(checkpoint=args.checkpoint),
                       progress=False)  # fmt: skip
     runs = {"none (Ours w/o PAP)": dataclasses.replace(base, rows=("wo-pap",), out=args.out / "none")}
     for i, (name, ref) in enumerate(VARIANT_GROUPS[args.variants].items()):

@@ -50,10 +50,12 @@ def main() -> None:
     res = json.loads((args.run / "results.json").read_text())
     poses = np.load(args.run / "poses.npz")
     c = res["config"]
-    if c.get("hand", "default") != "default":
-        raise SystemExit(f"{args.run}: evaluated with hand {c['hand']!r}; this tool poses the default hand")
+    engine_cfg = c.get("engine", c)  # results.json nests the engine settings since the evaluation package
+    if engine_cfg.get("hand", "default") != "default":
+        raise SystemExit(f"{args.run}: evaluated with hand {engine_cfg['hand']!r}; this tool poses the default hand")
     cfg = EvalConfig(objects=tuple(c["objects"]), grasps_per_object=c["grasps_per_object"], seed=c["seed"],
-                     num_points=c["num_points"], limit_objects=c["limit_objects"], progress=False)  # fmt: skip
+                     engine=EngineConfig(num_points=engine_cfg["num_points"]), limit_objects=c["limit_objects"],
+                     progress=False)  # fmt: skip
     objects = {o.name: o.mesh for o in resolve_objects(cfg)}
     records = {(g["row"], g["object"], g["index"]): g for g in res["grasps"]}
     hand = default_hand()

@@ -19,7 +19,7 @@ import torch
 
 from c2g_core.evaluation import EvalConfig, Row, RowContext, register_row, run_eval
 from c2g_core.networks.graspnet import take_hands
-from c2g_core.pipeline import GraspEngine, GraspPrediction
+from c2g_core.pipeline import EngineConfig, GraspEngine, GraspPrediction
 
 
 def _hypotheses(engine: GraspEngine, obj, contact: np.ndarray) -> list[GraspPrediction]:
@@ -59,7 +59,7 @@ def main() -> None:
         raise SystemExit(f"{args.checkpoint}: GraspNet has {m} hypothesis; train one with --model.hypotheses M > 1")
     keys = [_register(i) for i in range(m)]
     cfg = EvalConfig(objects=tuple(args.objects), grasps_per_object=args.grasps_per_object, rows=("pap", *keys),
-                     workers=args.workers, checkpoint=args.checkpoint, out=args.out)  # fmt: skip
+                     workers=args.workers, engine=EngineConfig(checkpoint=args.checkpoint), out=args.out)  # fmt: skip
     results = run_eval(cfg, engine).to_dict()
     print("| row | Dep (cm) | Vol (cm³) | SD (cm) | CR (%) | GSR (%) |\n|---|---:|---:|---:|---:|---:|")
     for name, r in results["rows"].items():

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
+
+import tyro
 
 from c2g_core.assets import ASSETS
 from c2g_core.metrics.penetration import PenetrationConfig
 from c2g_core.metrics.robust import DEFAULT_MIN_HOLD_RATE
 from c2g_core.metrics.simulation import SimConfig
+from c2g_core.pipeline import EngineConfig
 from c2g_core.refine import RefineConfig
 
 DEFAULT_GRASPS_ROOT = ASSETS / "data" / "grasps"
@@ -33,8 +36,6 @@ class EvalConfig:
     """Generated grasps K per object and row (and at most K GT grasps per object)."""
     out: Path = Path("out/eval")
     """Output folder: results.json, table.md, scatter_vol_sd.png, tsne_pose.png, poses.npz."""
-    checkpoint: Path | None = None
-    """Folder with contact_cvae/graspnet(/param2mesh).safetensors (default: the shipped weights)."""
     seed: int = 0
     """Seed of the latent samples, the object point samples and the GT subsets; fixed seed, same results."""
     workers: int = 0
@@ -44,17 +45,13 @@ class EvalConfig:
     limit_objects: int | None = None
     """Evaluate only the first N objects."""
     rows: tuple[RowKey, ...] = PAPER_ROWS
-    """Rows to run (GT rows only on objects with GT grasps; param2mesh only with its weights). ``pap-ranked`` (not in
-    the paper, not run by default): ``candidates`` PAP hands per kept hand, the best K kept (``c2g generate
-    --candidates``)."""
+    """Rows to run (GT rows only on objects with GT grasps; param2mesh only with its weights). pap-ranked (not in
+    the paper, not run by default): --candidates PAP hands per kept hand, the best K kept (as c2g generate
+    --candidates does)."""
     candidates: int = 4
-    """Hands made per kept hand in the ``pap-ranked`` row."""
+    """Hands made per kept hand in the pap-ranked row."""
     refine: RefineConfig = RefineConfig()
     """Refinement of the PAP and global rows (Adam steps, lr, loss weights, selection); each row sets the mode."""
-    num_points: int = 2048
-    """Object points sampled for the networks and the contact maps."""
-    hand: str = "default"
-    """'default' for the embedded CC0 hand, or a MANO_RIGHT.pkl / converted .npz."""
     units: Literal["m", "cm", "mm"] = "m"
     """Units of mesh files given by path."""
     grasps_root: Path = DEFAULT_GRASPS_ROOT
@@ -70,10 +67,10 @@ class EvalConfig:
     """At most this many grasps per set (GT, each row) in one t-SNE panel."""
     tsne_successful_only: bool = True
     """Show only successful grasps in the t-SNE (the paper's Fig. 5), where at least 3 are left."""
-    sdf_resolution: int = 64
-    """Resolution of the object SDF grid used by the refinement (the engine's default is 64)."""
     progress: bool = True
     """Show progress bars."""
+    engine: Annotated[EngineConfig, tyro.conf.arg(name="")] = EngineConfig()
+    """Weights and hand."""
     sim: SimConfig = SimConfig()
     """Simulation settings (the peer values; --strict overrides sim.strict)."""
     robust_runs: int = 8

@@ -60,7 +60,7 @@ def _split_objects(cfg: EvalConfig, split: str) -> list[EvalObject]:
         base = build_recipe_mesh(recipe)
         for scale in groups:
             name = oid if abs(scale - 1.0) < 1e-9 else f"{oid}@{scale:g}"
-            mesh = make_object_mesh(base, name, scale=scale, num_points=cfg.num_points, seed=cfg.seed)
+            mesh = make_object_mesh(base, name, scale=scale, num_points=cfg.engine.num_points, seed=cfg.seed)
             sel = idx[np.abs(scales - scale) < 1e-6]
             gt = _shift_gt(cols, sel, mesh.T_file_obj[:3, 3]) if len(sel) else None
             out.append(EvalObject(name, mesh, gt))
@@ -73,7 +73,7 @@ def _export_objects(cfg: EvalConfig, folder: Path) -> list[EvalObject]:
     if cfg.limit_objects is not None:
         subdirs = subdirs[: cfg.limit_objects]
     for sub in subdirs:
-        mesh = load_object(sub / "object.obj", units=cfg.units, num_points=cfg.num_points, seed=cfg.seed)
+        mesh = load_object(sub / "object.obj", units=cfg.units, num_points=cfg.engine.num_points, seed=cfg.seed)
         gt = None
         if (sub / "grasps.npz").is_file():
             with np.load(sub / "grasps.npz", allow_pickle=False) as z:
@@ -100,7 +100,7 @@ def resolve_objects(cfg: EvalConfig) -> list[EvalObject]:
         files = files[: cfg.limit_objects]
     out = []
     for f in files:
-        mesh = load_object(f, units=cfg.units, num_points=cfg.num_points, seed=cfg.seed)
+        mesh = load_object(f, units=cfg.units, num_points=cfg.engine.num_points, seed=cfg.seed)
         out.append(EvalObject(mesh.name, mesh, None))
     names = [o.name for o in out]
     if len(set(names)) != len(names):

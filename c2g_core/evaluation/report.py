@@ -110,8 +110,8 @@ def write_table(path: Path, results: dict) -> None:
         "# c2g evaluation",
         "",
         f"Objects: {n_obj} from `{' '.join(cfg['objects'])}` ({n_gt} with GT grasps); K = {cfg['grasps_per_object']} "
-        f"grasps per object and row; seed {cfg['seed']}; {cfg['num_points']} points; weights: {meta['checkpoint']}; "
-        f"hand: {meta['hand']}. Refinement: {_refine_summary(cfg)}."
+        f"grasps per object and row; seed {cfg['seed']}; {cfg['engine']['num_points']} points; weights: "
+        f"{meta['checkpoint']}; hand: {meta['hand']}. Refinement: {_refine_summary(cfg)}."
         + "".join(f" {r.name} (not in the paper): {r.doc}"
                   for r in registered_rows() if not r.in_paper and r.name in rows),
         "",

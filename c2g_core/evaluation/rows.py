@@ -23,7 +23,7 @@ import torch
 from c2g_core.evaluation.config import EvalConfig
 from c2g_core.evaluation.objects import EvalObject
 from c2g_core.geometry.contact import compute_contact_map
-from c2g_core.pipeline import GraspEngine, GraspPrediction
+from c2g_core.pipeline import GraspEngine, GraspPrediction, SamplingConfig
 from c2g_core.structs import HandParams
 
 
@@ -178,8 +178,9 @@ def _param2mesh(ctx: RowContext) -> HandParams | None:
 
 
 def _pap_ranked(ctx: RowContext) -> HandParams:
-    cfg = dataclasses.replace(ctx.cfg.refine, mode="pap")
-    res = ctx.engine.synthesize(ctx.obj.mesh, ctx.k, seed=ctx.seed, cfg=cfg, candidates=ctx.cfg.candidates)
+    refine = dataclasses.replace(ctx.cfg.refine, mode="pap")
+    cfg = SamplingConfig(num_grasps=ctx.k, seed=ctx.seed, candidates=ctx.cfg.candidates, refine=refine)
+    res = ctx.engine.synthesize(ctx.obj.mesh, cfg)
     return HandParams.from_numpy(res.global_orient, res.hand_pose, res.transl)
 
 

@@ -28,12 +28,11 @@ from c2g_core.evaluation import report
 from c2g_core.evaluation.config import EvalConfig
 from c2g_core.evaluation.objects import resolve_objects
 from c2g_core.evaluation.rows import RowGrasps, generate_rows, get_row, table_order
-from c2g_core.hand import default_hand, load_mano
 from c2g_core.metrics import grasp_diversity, grasp_success, grasps_in_contact, measure_penetration, prepare_object
 from c2g_core.metrics.robust import PerturbConfig, RobustJob, prepare_or_none, robust_batch
 from c2g_core.metrics.simulation import SimConfig, simulation_displacement
 from c2g_core.metrics.success import expected_success_rate, robust_success
-from c2g_core.pipeline import GraspEngine
+from c2g_core.pipeline import GraspEngine, load_engine
 
 log = logging.getLogger(__name__)
 
@@ -142,9 +141,7 @@ def run_eval(cfg: EvalConfig, engine: GraspEngine | None = None) -> EvalResults:
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     if engine is None:
-        hand = default_hand() if cfg.hand == "default" else load_mano(cfg.hand, flat_hand_mean=True)
-        engine = GraspEngine.from_pretrained(cfg.checkpoint, hand=hand)
-        engine.sdf_resolution = cfg.sdf_resolution
+        engine = load_engine(cfg.engine)
     if "param2mesh" in cfg.rows and engine.param2mesh is None:
         log.warning("no Param2Mesh weights: the Param2Mesh row is skipped")
     objects = resolve_objects(cfg)
@@ -200,7 +197,8 @@ def run_eval(cfg: EvalConfig, engine: GraspEngine | None = None) -> EvalResults:
         config=to_plain(cfg),
         meta={
             "objects": [{"name": o.name, "num_gt": 0 if o.gt is None else len(o.gt["transl"])} for o in objects],
-            "checkpoint": str(cfg.checkpoint) if cfg.checkpoint is not None else "shipped (assets/checkpoints)",
+            "checkpoint": str(cfg.engine.checkpoint) if cfg.engine.checkpoint is not None
+            else "shipped (assets/checkpoints)",
             "hand": engine.hand.name, "param2mesh": engine.param2mesh is not None,
             "diversity": "mean over objects of the mean pairwise mean absolute hand-vertex coordinate difference, cm",
             "sd_std": "population standard deviation of SD over grasps (the paper's 'Var' column, ±)",

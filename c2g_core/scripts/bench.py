@@ -32,7 +32,7 @@ from c2g_core.geometry.contact import compute_contact_map
 from c2g_core.hand import HandModel, default_hand
 from c2g_core.metrics import measure_penetration
 from c2g_core.networks import ContactCVAE, GraspNet
-from c2g_core.pipeline import GraspEngine
+from c2g_core.pipeline import EngineConfig, GraspEngine, load_engine
 from c2g_core.structs import GraspSample, HandParams
 from c2g_core.train.presets import CONTACT_MODELS, CONTACT_PRESETS, GRASP_MODELS, GRASP_PRESETS
 from c2g_core.train.trainer import Trainer
@@ -48,14 +48,12 @@ PARENTS = [-1, 0, 1, 2, 0, 4, 5, 0, 7, 8, 0, 10, 11, 0, 13, 14]
 
 @dataclasses.dataclass(frozen=True)
 class BenchConfig:
-    """Speed benchmarks (issue 9's targets)."""
+    """Speed benchmarks of the pipeline, the metrics and training (targets in docs/performance.md)."""
 
     out: Path = Path("out/bench")
     """Output folder for bench.json."""
     quick: bool = False
     """Run each item once on tiny inputs (smoke test; the numbers mean nothing)."""
-    checkpoint: Path | None = None
-    """Folder with trained weights (default: the shipped ones; random cpu-preset networks when absent)."""
     object: str = "mug"
     """Bundled object (or mesh file) for the pipeline items."""
     repeats: int = 5
@@ -70,6 +68,8 @@ class BenchConfig:
     """Grasp counts K of the generate item."""
     pap_grasps: int = 16
     """Grasps of the pap_batched item."""
+    engine: Annotated[EngineConfig, tyro.conf.arg(name="")] = EngineConfig()
+    """Weights and hand (random cpu-preset networks when the weights are absent)."""
 
 
 def time_calls(fn: Callable[[], Any], repeats: int, warmup: int = 1) -> list[float]:
@@ -111,7 +111,7 @@ def build_engine(cfg: BenchConfig) -> tuple[Any, str]:
 
     if not cfg.quick:
         try:
-            return GraspEngine.from_pretrained(cfg.checkpoint), f"trained weights ({cfg.checkpoint or 'shipped'})"
+            return load_engine(cfg.engine), f"trained weights ({cfg.engine.checkpoint or 'shipped'})"
         except FileNotFoundError:
             pass
     preset = "smoke" if cfg.quick else "cpu"
@@ -213,11 +213,11 @@ def bench_slider_step(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict
 def bench_generate(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
     """``synthesize`` of K grasps with PAP (200 steps) from a warm engine; the cost per grasp as K grows."""
     ks, steps = ((1, 2), 2) if cfg.quick else (cfg.ks, cfg.steps)
-    engine.synthesize(obj, 1, seed=0, mode="pap", steps=2)  # warm: object cache, lazy imports
+    engine.synthesize(obj, k=1, seed=0, mode="pap", steps=2)  # warm: object cache, lazy imports
     out: dict[str, Any] = {"steps": steps, "target": "K = 16 <= 3 s median; per-grasp cost falls with K"}
     for k in ks:
         reps = 1 if cfg.quick or k >= 64 else 3
-        times = time_calls(lambda k=k: engine.synthesize(obj, k, seed=1, mode="pap", steps=steps), reps, warmup=0)
+        times = time_calls(lambda k=k: engine.synthesize(obj, k=k, seed=1, mode="pap", steps=steps), reps, warmup=0)
         out[f"K={k}"] = {**_stats(times), "per_grasp_s": statistics.median(times) / k,
                          "per_step_s": statistics.median(times) / max(1, steps)}
     return out

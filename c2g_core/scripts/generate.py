@@ -14,7 +14,9 @@ import trimesh
 import tyro
 from tqdm import tqdm
 
+from c2g_core.atomic import write_atomic
 from c2g_core.geometry.objects import load_object
+from c2g_core.pipeline import EngineConfig, SamplingConfig, load_engine
 from c2g_core.structs import GraspResult
 
 log = logging.getLogger(__name__)
@@ -26,34 +28,20 @@ class GenerateConfig:
 
     object: str = "mug.obj"
     """Object mesh (.obj .ply .stl .off .glb) or the bare name of a bundled object."""
-    num_grasps: int = 8
-    """Number of grasps K (one per sampled contact map)."""
-    candidates: int = 1
-    """Hands made per grasp kept (M). With M > 1, M·K hands are made and the best K kept, ranked without simulation
-    by penetration volume under 5 cm³ and then by the grip loss (not in the paper; M = 4, chosen on val, raised val
-    GSR from 25.8 to 52.5 %, and 8 does no better; README "Refinement settings"). 1: the paper's pipeline."""
-    seed: int = 0
-    """Seed of the latent samples; the same seed gives the same grasps."""
-    refine: Literal["pap", "global", "none"] = "pap"
-    """Refinement: penetration-aware partial (the paper), global, or none (GraspNet's raw output)."""
-    steps: int = 200
-    """Refinement steps (Adam, lr 2e-3)."""
     units: Literal["m", "cm", "mm"] = "m"
     """Units of the object file; outputs are in metres in the file's own frame after this scale."""
     out: Path = Path("out/generate")
     """Output folder (created)."""
-    checkpoint: Path | None = None
-    """Folder with contact_cvae.safetensors and graspnet.safetensors (default: the shipped weights)."""
-    hand: str = "default"
-    """'default' for the embedded CC0 hand, or a MANO_RIGHT.pkl / converted .npz."""
-    num_points: int = 2048
-    """Object points sampled for the networks."""
+    sampling: Annotated[SamplingConfig, tyro.conf.arg(name="")] = SamplingConfig()
+    """How many grasps and how they are made."""
+    engine: Annotated[EngineConfig, tyro.conf.arg(name="")] = EngineConfig()
+    """Weights and hand."""
     metrics: bool = True
-    """Measure penetration volume/depth and contact per grasp for summary.json."""
+    """Measure penetration volume and depth and contact per grasp for summary.json."""
     simulate: bool = False
     """Also simulate each grasp in pybullet: summary.json gets the paper's single run (sd_cm, success: Vol < 5 cm³
     and SD < 2 cm) and the robust test (hold_rate: the share of 8 perturbed simulations that hold, sd_median_cm,
-    success_robust), and the set's gsr_pct, egsr_pct and rgsr_pct (`c2g check` documents them)."""
+    success_robust), and the set's gsr_pct, egsr_pct and rgsr_pct (as `c2g check` reports them)."""
     progress: bool = True
     """Show a progress bar over the refinement steps."""
 
@@ -72,12 +60,16 @@ def _to_file_frame(result: GraspResult, offset: np.ndarray) -> dict[str, np.ndar
 
 
 def write_outputs(out: Path, arrays: dict[str, np.ndarray], object_mesh: trimesh.Trimesh) -> list[Path]:
-    """Write grasps.npz, one PLY per hand and scene.glb (object + all hands)."""
+    """Write grasps.npz, object.obj (the object in the same frame), one PLY per hand and scene.glb."""
     out.mkdir(parents=True, exist_ok=True)
-    tmp = out / "grasps.tmp.npz"
-    np.savez_compressed(tmp, **arrays)
-    tmp.replace(out / "grasps.npz")
-    written = [out / "grasps.npz"]
+
+    def save_npz(path: Path) -> None:
+        with open(path, "wb") as f:
+            np.savez_compressed(f, **arrays)
+
+    write_atomic(out / "grasps.npz", save_npz)
+    write_atomic(out / "object.obj", lambda p: object_mesh.export(p, file_type="obj"))
+    written = [out / "grasps.npz", out / "object.obj"]
     scene = trimesh.Scene()
     scene.add_geometry(object_mesh, geom_name="object")
     colours = (np.array([[230, 160, 130], [130, 180, 230], [160, 220, 140], [220, 200, 120]]))
@@ -99,16 +91,14 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
     Writes DIR/grasps.npz (hand_verts, hand_faces, global_orient, hand_pose, transl, contact, points; metres, the
     object file's frame), DIR/grasp_000.ply ..., DIR/scene.glb and DIR/summary.json.
     """
-    from c2g_core.hand import default_hand, load_mano
-    from c2g_core.pipeline import GraspEngine
-
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     t0 = time.perf_counter()
-    obj = load_object(cfg.object, units=cfg.units, num_points=cfg.num_points, seed=cfg.seed)
-    hand = default_hand() if cfg.hand == "default" else load_mano(cfg.hand, flat_hand_mean=True)
-    engine = GraspEngine.from_pretrained(cfg.checkpoint, hand=hand)
+    sampling, refine = cfg.sampling, cfg.sampling.refine
+    obj = load_object(cfg.object, units=cfg.units, num_points=cfg.engine.num_points, seed=sampling.seed)
+    engine = load_engine(cfg.engine)
+    hand = engine.hand
     t_load = time.perf_counter() - t0
-    with tqdm(total=cfg.steps if cfg.refine != "none" else 0, desc=f"refine ({cfg.refine})", unit="step",
+    with tqdm(total=refine.steps if refine.mode != "none" else 0, desc=f"refine ({refine.mode})", unit="step",
               disable=not cfg.progress) as bar:  # fmt: skip
 
         def on_step(step: int, params: object, terms: dict) -> None:
@@ -117,8 +107,7 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
             bar.update(1)
             bar.set_postfix(penetration_mm=f"{1e3 * float(terms['penetration'].mean()):.2f}", refresh=False)
 
-        result = engine.synthesize(obj, cfg.num_grasps, seed=cfg.seed, mode=cfg.refine, steps=cfg.steps,
-                                   on_step=on_step, candidates=cfg.candidates)  # fmt: skip
+        result = engine.synthesize(obj, sampling, on_step=on_step)
     offset = np.asarray(obj.T_file_obj, dtype=np.float64)[:3, 3]
     arrays = _to_file_frame(result, offset)
     file_mesh = trimesh.Trimesh(obj.vertices + offset, obj.faces, process=False)
@@ -145,8 +134,9 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
             per_grasp[k]["refined_blocks"] = [n for n, m in zip(BLOCK_NAMES, result.refined_blocks[k]) if m]
         per_grasp[k]["diverged"] = bool(result.diverged[k]) if result.diverged is not None else False
     summary = {
-        "object": obj.name, "source_path": obj.source_path, "units": cfg.units, "num_grasps": cfg.num_grasps,
-        "seed": cfg.seed, "candidates": cfg.candidates, "refine": cfg.refine, "steps": cfg.steps, "hand": hand.name,
+        "object": obj.name, "source_path": obj.source_path, "units": cfg.units, "num_grasps": sampling.num_grasps,
+        "seed": sampling.seed, "candidates": sampling.candidates, "refine": refine.mode, "steps": refine.steps,
+        "hand": hand.name,
         "timings_s": {"load_s": t_load, **result.timings_s, "total_s": time.perf_counter() - t0},
         **rates,
         "grasps": per_grasp,

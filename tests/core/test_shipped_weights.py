@@ -31,7 +31,7 @@ def test_all_three_files_ship_within_the_size_budget() -> None:
 def test_shipped_pipeline_runs_on_the_mug(engine) -> None:
     assert engine.param2mesh is not None
     obj = load_object("mug")
-    res = engine.synthesize(obj, 2, seed=0, mode="pap", steps=2)
+    res = engine.synthesize(obj, k=2, seed=0, mode="pap", steps=2)
     assert res.hand_verts.shape == (2, engine.hand.num_verts, 3) and np.isfinite(res.hand_verts).all()
     assert ((res.contact >= 0) & (res.contact <= 1)).all() and res.contact.max() > 0.5  # a real contact region
     # the hands are near the object: the closest hand vertex of each is within 2 cm of the surface samples

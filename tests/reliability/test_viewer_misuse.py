@@ -22,6 +22,7 @@ import tyro
 import viser
 
 from c2g_core.geometry import load_object
+from c2g_core.refine import RefineConfig
 from c2g_viz import cli
 from c2g_viz import session as session_mod
 from c2g_viz.app import ViewerApp
@@ -210,7 +211,8 @@ def test_uploaded_names_are_never_paths(tmp_path, monkeypatch) -> None:
 def test_60_mb_upload_through_the_button_is_refused_and_the_session_lives(engine, mug) -> None:
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     s = ClientSession(engine, server, mug, PanelDefaults(("mug",), "mug", refine_steps=4, gif_frames=4),
-                      SessionConfig(refine_steps=4, gif_frames=4, gif_size=64, prefetch=False))  # fmt: skip
+                      SessionConfig(refine=RefineConfig(steps=4), gif_frames=4, gif_size=64,
+                                    prefetch=False))  # fmt: skip
     try:
         for name, content in [("big.obj", b"v 0 0 0\n" * 7_500_001), ("setup.obj", _pe_executable()),
                               ("../../etc/passwd.obj", b"\x00garbage")]:  # fmt: skip
@@ -236,7 +238,7 @@ def browser_viewer(engine, mug):
     from playwright.sync_api import sync_playwright  # noqa: PLC0415 - optional: checked just above
 
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    app = ViewerApp(server, engine, mug, "mug", SessionConfig(refine_steps=6, gif_frames=4, gif_size=64,
+    app = ViewerApp(server, engine, mug, "mug", SessionConfig(refine=RefineConfig(steps=6), gif_frames=4, gif_size=64,
                                                               prefetch=False), shadows=False)  # fmt: skip
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=FLAGS)

@@ -39,6 +39,7 @@ import viser
 
 from c2g_core.geometry import load_object
 from c2g_core.pipeline import CHECKPOINT_FILES, DEFAULT_CHECKPOINT_DIR, GraspEngine
+from c2g_core.refine import RefineConfig
 from c2g_viz.app import ViewerApp
 from c2g_viz.colors import contact_to_rgb
 from c2g_viz.session import ClientSession, SessionConfig
@@ -177,7 +178,8 @@ async def run(args: argparse.Namespace) -> dict:
     engine, engine_kind = make_engine()
     obj = load_object("mug", num_points=args.num_points)
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    app = ViewerApp(server, engine, obj, "mug", SessionConfig(refine_steps=args.refine_steps, prefetch=False),
+    scfg = SessionConfig(refine=RefineConfig(steps=args.refine_steps), prefetch=False)
+    app = ViewerApp(server, engine, obj, "mug", scfg,
                     shadows=False)  # fmt: skip
     url = f"http://127.0.0.1:{server.get_port()}/?fixedDpr=1"
     result: dict = {"engine": engine_kind, "clients": args.clients, "seconds": args.seconds}

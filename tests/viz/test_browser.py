@@ -11,6 +11,7 @@ import pytest
 import trimesh
 import viser
 
+from c2g_core.refine import RefineConfig
 from c2g_viz.app import ViewerApp
 from c2g_viz.session import SessionConfig
 from tests.conftest import require_system
@@ -47,7 +48,7 @@ def viewer(engine, mug):
     from playwright.sync_api import sync_playwright  # noqa: PLC0415 - optional: checked just above
 
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    app = ViewerApp(server, engine, mug, "mug", SessionConfig(refine_steps=12, gif_frames=5, gif_size=96,
+    app = ViewerApp(server, engine, mug, "mug", SessionConfig(refine=RefineConfig(steps=12), gif_frames=5, gif_size=96,
                                                               prefetch=False), shadows=False)  # fmt: skip
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=FLAGS)

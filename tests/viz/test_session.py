@@ -15,6 +15,7 @@ import trimesh
 import viser
 
 from c2g_core.hand.topology import PART_NAMES
+from c2g_core.refine import RefineConfig
 from c2g_viz.colors import STATE_RGB, contact_to_rgb, part_states
 from c2g_viz.panels import PanelDefaults
 from c2g_viz.scene import split_faces_by_part
@@ -26,7 +27,8 @@ from c2g_viz.uploads import UploadError, load_uploaded_object, safe_display_name
 def session(engine, mug):
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     s = ClientSession(engine, server, mug, PanelDefaults(("mug", "cube"), "mug", refine_steps=4, gif_frames=4),
-                      SessionConfig(refine_steps=4, gif_frames=4, gif_size=64, prefetch=False))  # fmt: skip
+                      SessionConfig(refine=RefineConfig(steps=4), gif_frames=4, gif_size=64,
+                                    prefetch=False))  # fmt: skip
     yield s
     s.close()
     server.stop()

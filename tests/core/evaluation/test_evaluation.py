@@ -32,6 +32,7 @@ from c2g_core.hand import default_hand
 from c2g_core.networks import Param2Mesh
 from c2g_core.networks.param2mesh import Param2MeshConfig
 from c2g_core.objects.catalog import read_catalog
+from c2g_core.pipeline import EngineConfig
 from c2g_core.refine import RefineConfig
 from tests.core.scripts.test_generate import write_tiny_checkpoints
 from tests.core.test_pipeline import tiny_encoder
@@ -89,9 +90,9 @@ def setup(tmp_path_factory):
     objects = root / "objects"
     objects.mkdir()
     write_export_dir(objects)
-    cfg = EvalConfig(objects=(str(objects),), grasps_per_object=2, checkpoint=ckpt, refine=RefineConfig(steps=3),
-                     num_points=256, workers=1, progress=False, out=root / "run1", seed=5,
-                     sdf_resolution=24, robust_runs=2)  # fmt: skip
+    engine = EngineConfig(checkpoint=ckpt, num_points=256, sdf_resolution=24)
+    cfg = EvalConfig(objects=(str(objects),), grasps_per_object=2, engine=engine, refine=RefineConfig(steps=3),
+                     workers=1, progress=False, out=root / "run1", seed=5, robust_runs=2)  # fmt: skip
     return root, cfg, run_eval(cfg)
 
 
@@ -179,18 +180,18 @@ def test_rows_subset_and_files_source(setup, tmp_path) -> None:
 
 def test_ranked_row_keeps_the_best_of_the_candidates(setup, tmp_path) -> None:
     """``pap-ranked`` evaluates the hands ``GraspEngine.synthesize(..., candidates=M)`` keeps, K per object."""
-    from c2g_core.pipeline import GraspEngine
+    from c2g_core.pipeline import SamplingConfig, load_engine
 
     _, cfg, _ = setup
     ranked = dataclasses.replace(cfg, rows=("pap-ranked",), candidates=3, out=tmp_path / "ranked")
     res = run_eval(ranked)
     assert set(res["rows"]) == {"Ours, ranked"} and res["rows"]["Ours, ranked"]["num_grasps"] == 4
     assert "| Ours, ranked | c2g, this run |" in (ranked.out / "table.md").read_text()
-    engine = GraspEngine.from_pretrained(cfg.checkpoint)
-    engine.sdf_resolution = cfg.sdf_resolution
+    engine = load_engine(cfg.engine)
     mug = next(o for o in resolve_objects(cfg) if o.name == "mug")
-    want = engine.synthesize(mug.mesh, 2, seed=object_seed(cfg.seed, "mug"), mode="pap", steps=3, cfg=cfg.refine,
-                             candidates=3)  # fmt: skip
+    sampling = SamplingConfig(num_grasps=2, seed=object_seed(cfg.seed, "mug"), candidates=3,
+                              refine=dataclasses.replace(cfg.refine, mode="pap"))  # fmt: skip
+    want = engine.synthesize(mug.mesh, sampling)
     poses = np.load(ranked.out / "poses.npz")
     got = poses["transl"][(poses["row"] == "Ours, ranked") & (poses["object"] == "mug")]
     np.testing.assert_allclose(got, want.transl, atol=1e-6)
@@ -241,7 +242,7 @@ def test_split_objects_take_gt_from_shards(tmp_path) -> None:
             "transl": rng.normal(size=(3, 3)).astype(np.float32)}  # fmt: skip
     full = {k: np.zeros((3, *shape), dtype=dtype) for k, (dtype, shape) in GRASP_COLUMNS.items()}
     write_npz_atomic(shard_path(tmp_path, "test", 0, 1), {**full, **cols})
-    cfg = EvalConfig(objects=("test",), grasps_root=tmp_path, limit_objects=2, num_points=64)
+    cfg = EvalConfig(objects=("test",), grasps_root=tmp_path, limit_objects=2, engine=EngineConfig(num_points=64))
     held_out = resolve_objects(cfg)  # 2 GT grasps: not in the test split's grasp set (>= 20 each), still scored
     assert [o.name for o in held_out][0] == first and len(held_out) == 2 and held_out[0].gt is None
     objs = resolve_objects(dataclasses.replace(cfg, min_gt_grasps=1))

@@ -35,10 +35,12 @@ def test_generate_writes_aligned_outputs(tmp_path) -> None:
     write_tiny_checkpoints(ckpt)
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "c2g_core.scripts.main", "generate", "--object", "mug", "--num-grasps", "3",
-           "--seed", "4", "--refine", "pap", "--steps", "5", "--num-points", "256", "--checkpoint", str(ckpt),
-           "--candidates", "2", "--simulate", "--out", str(out)]  # fmt: skip
+           "--seed", "4", "--refine.mode", "pap", "--refine.steps", "5", "--num-points", "256",
+           "--checkpoint", str(ckpt), "--candidates", "2", "--simulate", "--out", str(out)]  # fmt: skip
     subprocess.run(cmd, check=True)
     z = np.load(out / "grasps.npz", allow_pickle=False)
+    written = trimesh.load(out / "object.obj", force="mesh", process=False)  # the object in the grasps' frame
+    assert np.allclose(written.bounds, trimesh.load(load_object("mug").source_path, force="mesh").bounds, atol=1e-6)
     hand = default_hand()
     assert z["hand_verts"].shape == (3, hand.num_verts, 3) and z["hand_verts"].dtype == np.float32
     assert z["global_orient"].shape == (3, 3) and z["hand_pose"].shape == (3, 45) and z["transl"].shape == (3, 3)
