@@ -12,7 +12,7 @@ import logging
 import os
 import sys
 import threading
-from typing import Literal, Protocol
+from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 import trimesh
@@ -74,6 +74,7 @@ def _look_at(cam: Camera) -> np.ndarray:
     return pose
 
 
+@runtime_checkable
 class FrameRenderer(Protocol):
     backend: str
 

@@ -1,5 +1,9 @@
 """Per-client state: the client's object, latents, GraspNet hand and refinement trajectory, and its callbacks.
 
+The session's other concerns live beside it: :mod:`c2g_viz.worker` (the latest-only background worker),
+:mod:`c2g_viz.refinement_view` (a recorded refinement ready to scrub) and :mod:`c2g_viz.actions` (the grasp check and
+the exports, a mixin of the session).
+
 Callbacks stay thin (read handles → call ``GraspEngine`` → write handles). They run on viser's thread pool, so
 every state change happens under ``ClientSession.lock``. The latent slider goes through a one-thread
 :class:`LatestWorker`: only the newest value is computed, and while idle the worker pre-computes the slider's
@@ -20,20 +24,21 @@ import numpy as np
 import viser
 
 from c2g_core.geometry import ObjectMesh, load_object
-from c2g_core.hand.topology import FINGER_PARTS, PART_NAMES
-from c2g_core.metrics import check_grasps
+from c2g_core.hand.topology import PART_NAMES
 from c2g_core.pipeline import GraspEngine
 from c2g_core.refine import RefineConfig
 from c2g_core.structs import HandParams
-from c2g_viz import export, scene
+from c2g_viz import scene
+from c2g_viz.actions import GraspActions
 from c2g_viz.colors import REFINED_HAND_RGB, STATE_RGB, part_states
-from c2g_viz.panels import CHECK_HINT, ControlPanel, PanelDefaults, make_control_panel, make_loss_plot
+from c2g_viz.panels import ControlPanel, PanelDefaults, make_control_panel, make_loss_plot
+from c2g_viz.refinement_view import BLOCK_NAMES, RefinementView, parts_text, refinement_view
 from c2g_viz.render import Backend
 from c2g_viz.uploads import UploadError, load_uploaded_object
+from c2g_viz.worker import LatestWorker
 
 log = logging.getLogger(__name__)
 
-BLOCK_NAMES: tuple[str, ...] = ("global_orient", "transl", *(PART_NAMES[p] for p in FINGER_PARTS))
 """Refinement parameter blocks, in the order of ``RefineTrajectory.active_blocks``."""
 ALPHA_STOPS = 100  # the "A → B" slider has step 1 / ALPHA_STOPS
 
@@ -68,91 +73,7 @@ class GraspFrame:
     params: dict[str, np.ndarray]  # global_orient (3,), hand_pose (45,), transl (3,), absolute
 
 
-@dataclasses.dataclass(frozen=True)
-class RefinementView:
-    """A recorded refinement, ready to scrub."""
-
-    mode: str
-    vertices: np.ndarray  # (T+1, V, 3)
-    params: dict[str, np.ndarray]  # each (T+1, ·), absolute hand pose
-    part_counts: np.ndarray  # (T+1, 6)
-    active_blocks: np.ndarray  # (T+1, 7)
-    losses: dict[str, np.ndarray]  # name -> (T+1,)
-
-    @property
-    def num_steps(self) -> int:
-        return len(self.vertices) - 1
-
-
-class LatestWorker:
-    """One background thread that runs only the newest submitted job, and ``idle()`` while nothing is pending."""
-
-    def __init__(self, name: str, idle: Callable[[], bool] | None = None) -> None:
-        self._cv = threading.Condition()
-        self._job: Callable[[], None] | None = None
-        self._busy = False
-        self._stop = False
-        self._woken = False
-        self._idle = idle
-        self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
-        self._thread.start()
-
-    def submit(self, job: Callable[[], None]) -> None:
-        """Queue ``job``, replacing any job not started yet."""
-        with self._cv:
-            self._job = job
-            self._cv.notify_all()
-
-    def wake(self) -> None:
-        """Restart idle work that had finished (new state to pre-compute) without touching a pending job."""
-        with self._cv:
-            self._woken = True
-            self._cv.notify_all()
-
-    def wait(self, timeout: float = 60.0) -> bool:
-        """Block until no job is pending or running (idle work is not waited for)."""
-        end = time.monotonic() + timeout
-        with self._cv:
-            while self._job is not None or self._busy:
-                if not self._cv.wait(max(0.0, end - time.monotonic())):
-                    return False
-        return True
-
-    def stop(self) -> None:
-        with self._cv:
-            self._stop = True
-            self._cv.notify_all()
-
-    def _loop(self) -> None:
-        idle_done = False
-        while True:
-            with self._cv:
-                while self._job is None and not self._stop and (idle_done or self._idle is None):
-                    if self._woken:
-                        idle_done, self._woken = False, False
-                    else:
-                        self._cv.wait()
-                if self._stop:
-                    return
-                self._woken = False  # a job or the idle work runs now: either way the wake is answered
-                job, self._job = self._job, None
-                self._busy = job is not None
-            try:
-                if job is not None:
-                    job()
-                    idle_done = False
-                else:
-                    assert self._idle is not None
-                    idle_done = not self._idle()
-            except Exception:  # a failing job must not kill the worker
-                log.exception("viewer background job failed")
-            finally:
-                with self._cv:
-                    self._busy = False
-                    self._cv.notify_all()
-
-
-class ClientSession:
+class ClientSession(GraspActions):
     """One connected client: its own object, latents, hand, trajectory, GUI and scene nodes.
 
     Args:
@@ -216,7 +137,8 @@ class ClientSession:
         self._play_stop.set()
         self.worker.stop()
 
-    def _button_task(self, button: viser.GuiButtonHandle, fn: Callable[[], None]) -> None:
+    def _button_task(self, button: Any, fn: Callable[[], None]) -> None:
+        """Run ``fn`` for a control (a button, dropdown or upload), one such task at a time, errors to the user."""
         if not self._task_lock.acquire(blocking=False):
             self.notify("Busy", "another action is still running", auto_close=2.0)
             return
@@ -411,7 +333,7 @@ class ClientSession:
         finally:
             if note is not None:
                 note.remove()
-        view = self._refinement_view(mode, res)
+        view = refinement_view(self.engine, mode, res)
         with self.lock:
             if gen != self.generation:
                 self.notify("Refinement discarded", "the contact map changed while it ran; run it again")
@@ -430,17 +352,6 @@ class ClientSession:
         diverged = bool(np.asarray(res.diverged).any())
         self.notify("Refinement done", f"{mode}, {view.num_steps} iterations" + (" (diverged: reset)" if diverged
                                                                                   else ""))  # fmt: skip
-
-    def _refinement_view(self, mode: str, res: Any) -> RefinementView:
-        traj = res.trajectory
-        assert traj is not None
-        go, hp, tr = traj.global_orient[:, 0], traj.hand_pose[:, 0], traj.transl[:, 0]  # absolute parameters
-        verts = self.engine.hand_vertices(HandParams.from_numpy(go, hp, tr))
-        return RefinementView(
-            mode=mode, vertices=verts, params={"global_orient": go, "hand_pose": hp, "transl": tr},
-            part_counts=traj.part_counts[:, 0], active_blocks=traj.active_blocks[:, 0],
-            losses={k: v[:, 0] for k, v in traj.losses.items()},
-        )  # fmt: skip
 
     def _update_plots(self, view: RefinementView) -> None:
         x = np.arange(view.num_steps + 1, dtype=np.float64)
@@ -475,19 +386,8 @@ class ClientSession:
                     self.nodes.refined_hand.set_colors([STATE_RGB[s] for s in states])
                 else:
                     self.nodes.refined_hand.set_colors([REFINED_HAND_RGB] * len(PART_NAMES))
-                self.panel.gui_parts_text.content = self._parts_text(view, t, states)
+                self.panel.gui_parts_text.content = parts_text(view, t, states)
                 self._refresh_check()
-
-    @staticmethod
-    def _parts_text(view: RefinementView, t: int, states: list[str]) -> str:
-        active = [n for n, on in zip(BLOCK_NAMES, view.active_blocks[t].tolist()) if on]
-        pen = [f"{n} ({int(c)})" for n, c in zip(PART_NAMES, view.part_counts[t]) if c > 0]
-        frozen = [n for n, s in zip(PART_NAMES, states) if s == "frozen"]
-        mode = {"pap": "PAP", "global": "global", "none": "none"}[view.mode]
-        return (f"**Iteration {t} / {view.num_steps}** · {mode}  \n"
-                f"**Optimising:** {', '.join(active) or 'nothing'}  \n"
-                f"**Penetrating (vertices):** {', '.join(pen) or 'none'}  \n"
-                f"**Frozen parts:** {', '.join(frozen) or 'none'}")  # fmt: skip
 
     def toggle_play(self, fps: float = 25.0) -> None:
         """Play the trajectory from the current iteration (from 0 at the end); a second click stops it."""
@@ -511,78 +411,3 @@ class ClientSession:
 
         self._play_thread = threading.Thread(target=play, name="c2g-viz-play", daemon=True)
         self._play_thread.start()
-
-    # ------------------------------------------------------------------ export
-    def export_gif(self) -> None:
-        """Render the A → B interpolation offscreen and send it to the browser."""
-        with self.lock:
-            obj, z_a, z_b = self.obj, self.z_a.copy(), self.z_b.copy()
-            method, frames = str(self.panel.gui_interp.value), int(self.panel.gui_gif_frames.value)
-            name = f"c2g_{obj.name}_A{self.seed_a}_B{self.seed_b}_{method}.gif"
-        note = self.notify("Export GIF", f"rendering {frames} frames", loading=True)
-        try:
-            data, backend = export.interpolation_gif(self.engine, obj, z_a, z_b, frames, self.cfg.gif_size,
-                                                     method, self.cfg.gif_backend)  # fmt: skip
-        finally:
-            if note is not None:
-                note.remove()
-        self.last_export = (name, data)
-        self.target.send_file_download(name, data, save_immediately=True)
-        self.notify("Export GIF", f"{name} ({len(data) // 1024} KB, {backend})")
-
-    def _shown_hand(self) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, Any]]:
-        """Vertices, parameters and a description of the shown hand: the refined one at the current iteration when
-        it is shown, else GraspNet's. Call under the lock."""
-        view, t = self.refinement, self.iteration
-        if view is not None and bool(self.panel.gui_show_refined.value):
-            info: dict[str, Any] = {"stage": "refined", "mode": view.mode, "iteration": t}
-            return view.vertices[t], {k: v[t] for k, v in view.params.items()}, info
-        return self.frame.vertices, self.frame.params, {"stage": "graspnet"}
-
-    def _shown_key(self) -> tuple:
-        _, _, info = self._shown_hand()
-        return (self.generation, self.refinements if self.refinement is not None else -1, *info.values())
-
-    def _refresh_check(self) -> None:
-        """Keep the check's text only while it describes the shown hand. Call under the lock."""
-        text = self.last_check[1] if self.last_check and self.last_check[0] == self._shown_key() else CHECK_HINT
-        if self.panel.gui_check_text.content != text:
-            self.panel.gui_check_text.content = text
-
-    def check_grasp(self) -> None:
-        """Measure the shown hand as the evaluation does: penetration, contact, the paper's single simulation and its
-        verdict, and the robust test (how many of the perturbed simulations hold)."""
-        with self.lock:
-            obj = self.obj
-            verts, _, info = self._shown_hand()
-            key = self._shown_key()
-        note = self.notify("Check grasp", "simulating in pybullet", loading=True)
-        try:
-            checks = check_grasps(obj, verts[None], self.engine.hand.faces.numpy())
-        finally:
-            if note is not None:
-                note.remove()
-        which = ("GraspNet hand" if info["stage"] == "graspnet"
-                 else f"refined hand ({info['mode']}, iteration {info['iteration']})")  # fmt: skip
-        text = (f"**{which}**  \n{checks.describe(0)}  \n*Holds: Vol < 5 cm³ and SD < 2 cm (the paper's rule, one "
-                f"simulation); robustly when it also holds in at least {checks.min_hold_rate:.0%} of the "
-                f"{checks.runs} perturbed simulations.*")  # fmt: skip
-        with self.lock:
-            self.last_check = (key, text)
-            self._refresh_check()
-        self.notify("Check grasp", checks.describe(0))
-
-    def export_grasp(self) -> None:
-        """Send the shown grasp (refined at the current iteration if shown, else GraspNet's) as a zip."""
-        with self.lock:
-            obj, frame = self.obj, self.frame
-            verts, params, info = self._shown_hand()
-            info |= {"seed_a": self.seed_a, "seed_b": self.seed_b, "alpha": float(self.panel.gui_alpha.value),
-                     "interpolation": str(self.panel.gui_interp.value)}  # fmt: skip
-            z = self.engine.interpolate(self.z_a, self.z_b, np.array([info["alpha"]]), info["interpolation"])
-        data = export.grasp_archive(obj, verts, self.engine.hand.faces.numpy(), params, frame.contact,
-                                    extra={"latents": z}, info=info)  # fmt: skip
-        name = f"c2g_grasp_{obj.name}.zip"
-        self.last_export = (name, data)
-        self.target.send_file_download(name, data, save_immediately=True)
-        self.notify("Export grasp", f"{name} ({len(data) // 1024} KB)")

@@ -44,7 +44,7 @@ class EvalConfig:
     """Strict SD: 1 s of gravity along each of the six axis directions, worst displacement."""
     limit_objects: int | None = None
     """Evaluate only the first N objects."""
-    rows: tuple[RowKey, ...] = PAPER_ROWS
+    rows: tuple[RowKey | str, ...] = PAPER_ROWS
     """Rows to run (GT rows only on objects with GT grasps; param2mesh only with its weights). pap-ranked (not in
     the paper, not run by default): --candidates PAP hands per kept hand, the best K kept (as c2g generate
     --candidates does)."""

@@ -11,7 +11,7 @@ from jaxtyping import Float, Int
 
 from c2g_core.geometry.objects import ObjectMesh
 
-MeshLike = ObjectMesh | tuple[Float[np.ndarray, "num_verts 3"], Int[np.ndarray, "num_faces 3"]]
+MeshLike = ObjectMesh | tuple[Float[np.ndarray, "num_obj_verts 3"], Int[np.ndarray, "num_obj_faces 3"]]
 """An ``ObjectMesh`` or a ``(vertices, faces)`` pair in the object frame, metres."""
 
 

@@ -132,7 +132,7 @@ def contact_wrenches(
     return np.concatenate(wrenches, axis=0)
 
 
-def wrench_hull_epsilon(wrenches: Float[np.ndarray, "num_wrenches 6"]) -> float:
+def wrench_hull_epsilon(wrenches: Float[np.ndarray, "num_wrenches dim"]) -> float:
     """Return the distance from the origin to the nearest facet of the wrenches' convex hull.
 
     Args:

@@ -20,7 +20,7 @@ def orient_outward(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     return mesh
 
 
-def revolve_profile(profile_rz: Sequence[Sequence[float]], sections: int) -> trimesh.Trimesh:
+def revolve_profile(profile_rz: Sequence[Sequence[float]] | np.ndarray, sections: int) -> trimesh.Trimesh:
     """Revolve a (radius, height) polyline about +z into a closed solid.
 
     Args:
@@ -37,7 +37,7 @@ def revolve_profile(profile_rz: Sequence[Sequence[float]], sections: int) -> tri
     return orient_outward(mesh)
 
 
-def ellipsoid_points(radii: Sequence[float], num_lat: int = 6, num_lon: int = 12) -> np.ndarray:
+def ellipsoid_points(radii: Sequence[float] | np.ndarray, num_lat: int = 6, num_lon: int = 12) -> np.ndarray:
     """Return points on an axis-aligned ellipsoid centred at the origin, shape (M, 3)."""
     lat = np.linspace(-0.5 * np.pi, 0.5 * np.pi, num_lat + 1)
     lon = np.linspace(0.0, 2.0 * np.pi, num_lon, endpoint=False)
@@ -47,11 +47,11 @@ def ellipsoid_points(radii: Sequence[float], num_lat: int = 6, num_lon: int = 12
 
 
 def rounded_box(
-    size: Sequence[float],
+    size: Sequence[float] | np.ndarray,
     radius_xy: float,
     radius_z: float,
     *,
-    center: Sequence[float] = (0.0, 0.0, 0.0),
+    center: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
     num_lat: int = 6,
     num_lon: int = 16,
 ) -> trimesh.Trimesh:
@@ -81,7 +81,7 @@ def rounded_box(
     return orient_outward(trimesh.convex.convex_hull(pts))
 
 
-def cylinder_z(radius: float, z0: float, z1: float, sections: int, xy: Sequence[float] = (0, 0)):
+def cylinder_z(radius: float, z0: float, z1: float, sections: int, xy: Sequence[float] | np.ndarray = (0, 0)):
     """Make a closed cylinder along +z from ``z0`` to ``z1`` centred at ``xy``."""
     mesh = revolve_profile([[0.0, z0], [radius, z0], [radius, z1], [0.0, z1]], sections)
     mesh.apply_translation([xy[0], xy[1], 0.0])
@@ -92,7 +92,7 @@ def sweep_tube(
     centerline: np.ndarray,
     radii: np.ndarray,
     *,
-    binormal: Sequence[float],
+    binormal: Sequence[float] | np.ndarray,
     sections: int,
     closed: bool,
     ring_scale: Callable[[np.ndarray], np.ndarray] | None = None,
@@ -161,7 +161,9 @@ def difference(a: trimesh.Trimesh, b: trimesh.Trimesh) -> trimesh.Trimesh:
     return trimesh.boolean.difference([a, b], engine="manifold")
 
 
-def shoulder_arc(start: Sequence[float], end: Sequence[float], num: int, power: float = 1.0) -> np.ndarray:
+def shoulder_arc(
+    start: Sequence[float] | np.ndarray, end: Sequence[float] | np.ndarray, num: int, power: float = 1.0
+) -> np.ndarray:
     """Return a quarter-ellipse from ``start`` (r, z) to ``end`` (r, z), shape (num, 2).
 
     The curve leaves ``start`` vertically and reaches ``end`` horizontally (a shoulder);

@@ -361,7 +361,8 @@ def bench_training(cfg: BenchConfig, obj: Any, **_: Any) -> dict:
                 tcfg = dataclasses.replace(run_cfg.trainer, device=device, batch_size=4 if cfg.quick else 32)
                 run_cfg = dataclasses.replace(run_cfg, trainer=tcfg, out=Path(tmp) / name)
                 torch.manual_seed(0)
-                trainer = Trainer(run_cfg, build(run_cfg.model), train_set=[])  # type: ignore[arg-type]
+                empty = torch.utils.data.TensorDataset(torch.zeros(0, 1))  # train_step only: no data is read
+                trainer = Trainer(run_cfg, build(run_cfg.model), train_set=empty)
                 batch = _train_batch(obj, tcfg.batch_size, tcfg.num_points or len(obj.points))
                 reps = 1 if cfg.quick else 3
 

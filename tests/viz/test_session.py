@@ -18,9 +18,11 @@ from c2g_core.hand.topology import PART_NAMES
 from c2g_core.refine import RefineConfig
 from c2g_viz.colors import STATE_RGB, contact_to_rgb, part_states
 from c2g_viz.panels import PanelDefaults
+from c2g_viz.refinement_view import BLOCK_NAMES
 from c2g_viz.scene import split_faces_by_part
-from c2g_viz.session import BLOCK_NAMES, ClientSession, LatestWorker, SessionConfig
+from c2g_viz.session import ClientSession, SessionConfig
 from c2g_viz.uploads import UploadError, load_uploaded_object, safe_display_name
+from c2g_viz.worker import LatestWorker
 
 
 @pytest.fixture
