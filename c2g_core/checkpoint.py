@@ -49,7 +49,7 @@ class Checkpoint(NamedTuple):
 
     model_state: dict[str, Tensor]
     optimizer_state: dict[str, Any] | None
-    """A ``torch.optim.Optimizer.state_dict()``-shaped dict, or None if the file has no optimiser state."""
+    """A `torch.optim.Optimizer.state_dict()`-shaped dict, or None if the file has no optimiser state."""
     step: int
     epoch: int
     config: dict[str, Any]

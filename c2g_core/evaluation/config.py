@@ -57,8 +57,8 @@ class EvalConfig:
     grasps_root: Path = DEFAULT_GRASPS_ROOT
     """Root of the C2G-Synth grasp shards (<root>/<split>/shard_*.npz), for a split's GT grasps."""
     min_gt_grasps: int | None = None
-    """GT rows use the split's grasp set: objects with at least this many GT grasps (default 20 for val and test,
-    1 for train; 1 uses every GT grasp). The generated rows score every object of the split."""
+    """GT rows use the objects with at least this many GT grasps; None: the split's grasp set (20 for val and
+    test, 1 for train); 1 uses every GT grasp. The generated rows score every object of the split."""
     catalog: Path = DEFAULT_CATALOG
     """The C2G-Synth object catalog, for a split's objects."""
     tsne_objects: int = 4

@@ -25,7 +25,7 @@ class EvalObject:
     name: str
     mesh: ObjectMesh
     gt: dict[str, np.ndarray] | None
-    """``global_orient`` (M, 3), ``hand_pose`` (M, 45, absolute), ``transl`` (M, 3), object frame; or None."""
+    """`global_orient` (M, 3), `hand_pose` (M, 45, absolute), `transl` (M, 3), object frame; or None."""
 
 
 def object_seed(seed: int, name: str) -> int:

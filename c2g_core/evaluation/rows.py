@@ -38,7 +38,7 @@ class RowGrasps:
     verts: np.ndarray
     """(K, V, 3) float32 posed hands, object frame, metres."""
     params: dict[str, np.ndarray]
-    """``global_orient`` (K, 3), ``hand_pose`` (K, 45, absolute axis-angle), ``transl`` (K, 3)."""
+    """`global_orient` (K, 3), `hand_pose` (K, 45, absolute axis-angle), `transl` (K, 3)."""
 
 
 def object_seed(seed: int, name: str) -> int:
@@ -107,7 +107,7 @@ class Row:
     """One row of the evaluation."""
 
     key: str
-    """Short key, as given to ``--rows``."""
+    """Short key, as given to `--rows`."""
     name: str
     """Display name in tables and results.json (the paper's where it has the row)."""
     doc: str

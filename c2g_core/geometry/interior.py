@@ -22,9 +22,9 @@ class InteriorResult(NamedTuple):
     """Per object point: signed distance to the hand, inside flag and nearest hand vertex."""
 
     signed_dists: Float[Tensor, "batch num_points"]
-    """``sign(n · (o - v)) * |o - v|``, metres; negative inside the hand."""
+    """`sign(n · (o - v)) * |o - v|`, metres; negative inside the hand."""
     interior: Bool[Tensor, "batch num_points"]
-    """True where ``(v - o) · n > 0``."""
+    """True where `(v - o) · n > 0`."""
     idx: Int[Tensor, "batch num_points"]
     """Index of the nearest hand vertex."""
 

@@ -29,7 +29,7 @@ class NearestResult(NamedTuple):
     dists: Float[Tensor, "batch num_query"]
     """Unsigned Euclidean distances, in the points' units (metres)."""
     idx: Int[Tensor, "batch num_query"]
-    """Index of the nearest point in ``ref``."""
+    """Index of the nearest point in `ref`."""
 
 
 class KnnResult(NamedTuple):
@@ -38,7 +38,7 @@ class KnnResult(NamedTuple):
     dists: Float[Tensor, "batch num_query k"]
     """Unsigned Euclidean distances, ascending."""
     idx: Int[Tensor, "batch num_query k"]
-    """Indices into ``ref``."""
+    """Indices into `ref`."""
 
 
 def _chunk_size(batch: int, num_ref: int, max_block: int) -> int:

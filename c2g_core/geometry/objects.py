@@ -75,16 +75,16 @@ class ObjectMesh:
     points: Float[np.ndarray, "num_points 3"]
     """Area-weighted, seeded surface samples, metres, float32."""
     normals: Float[np.ndarray, "num_points 3"]
-    """Outward unit normals of ``points`` (face normals), float32."""
+    """Outward unit normals of `points` (face normals), float32."""
     T_file_obj: Float[np.ndarray, "4 4"]
     """Maps object-frame points to the scaled file frame (metres): a pure translation by the
-    bounding-box centre. Divide by ``scale`` for the file's raw units."""
+    bounding-box centre. Divide by `scale` for the file's raw units."""
     scale: float
     """Units factor applied to the file's coordinates to get metres."""
     source_path: str | None
     """Resolved path of the file that was loaded (None if built from arrays)."""
     watertight: bool
-    """Whether ``vertices``/``faces`` form a closed, consistently wound volume."""
+    """Whether `vertices`/`faces` form a closed, consistently wound volume."""
     repaired: bool
     """Whether holes were capped, bodies unioned, faces decimated or the convex hull was used."""
 

@@ -35,9 +35,9 @@ class SdfGrid:
     values: Float[Tensor, "res_x res_y res_z"]
     """Signed distances in metres, negative inside; axis order x, y, z."""
     bbox_min: Float[Tensor, "3"]
-    """Position of ``values[0, 0, 0]``, metres, object frame."""
+    """Position of `values[0, 0, 0]`, metres, object frame."""
     bbox_max: Float[Tensor, "3"]
-    """Position of ``values[-1, -1, -1]``, metres, object frame."""
+    """Position of `values[-1, -1, -1]`, metres, object frame."""
 
     @property
     def resolution(self) -> tuple[int, int, int]:

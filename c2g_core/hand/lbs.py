@@ -182,7 +182,7 @@ class PosedSubset(NamedTuple):
     keypoints: Tensor
     """(B, 21, 3) the 16 joints and the 5 fingertips."""
     sub_normals: Tensor
-    """(B, S, 3) skinned rest normals of the subset ``sub`` of vertices (no gradient)."""
+    """(B, S, 3) skinned rest normals of the subset `sub` of vertices (no gradient)."""
 
 
 class MeanShapeSkinning:

@@ -72,7 +72,7 @@ class GraspContacts(NamedTuple):
     centre: Float[np.ndarray, "3"]
     """Torque centre: the object's vertex mean."""
     radius: float
-    """Characteristic length: largest object-vertex distance from ``centre``, metres."""
+    """Characteristic length: largest object-vertex distance from `centre`, metres."""
 
 
 def _tangent_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -59,9 +59,9 @@ class ObjectVoxels:
     pitch: float
     """Voxel edge, metres."""
     shell_points: Float[np.ndarray, "num_shell 3"]
-    """Centres of the surface voxels (trimesh ``mesh.voxelized(pitch).points``), the peer convention."""
+    """Centres of the surface voxels (trimesh `mesh.voxelized(pitch).points`), the peer convention."""
     filled_points: Float[np.ndarray, "num_filled 3"]
-    """Centres of the filled voxelisation (``.fill()``): shell plus interior voxels."""
+    """Centres of the filled voxelisation (`.fill()`): shell plus interior voxels."""
 
 
 class PenetrationResult(NamedTuple):

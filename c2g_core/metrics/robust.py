@@ -75,7 +75,7 @@ class PerturbConfig:
     min_hold_rate: float = DEFAULT_MIN_HOLD_RATE
     """A grasp holds robustly when its hold rate is at least this (and its volume below 5 cm³)."""
     early_stop_runs: int = 3
-    """Stop after this many runs when every one moved the object by more than ``early_stop_sd_cm`` (0: never)."""
+    """Stop after this many runs when every one moved the object by more than `early_stop_sd_cm` (0: never)."""
     early_stop_sd_cm: float = 5.0
     """Displacement that counts as clearly falling for the early stop, cm."""
 
@@ -93,9 +93,9 @@ class Perturbation:
     """One perturbed run: which decomposition, hand mesh and solver, and the object's start pose."""
 
     vhacd_index: int
-    """Index into ``PerturbConfig.vhacd_variants``."""
+    """Index into `PerturbConfig.vhacd_variants`."""
     crop_index: int
-    """Index into ``PerturbConfig.crop_variants``."""
+    """Index into `PerturbConfig.crop_variants`."""
     solver_iterations: int
     """Constraint-solver iterations."""
     shift_m: tuple[float, float, float]
@@ -115,7 +115,7 @@ class RobustSD:
     sd_median_cm: Float[np.ndarray, " num_grasps"]
     """Median displacement of the runs made, cm."""
     runs_made: Int[np.ndarray, " num_grasps"]
-    """Runs actually simulated (``runs`` unless stopped early)."""
+    """Runs actually simulated (`runs` unless stopped early)."""
 
 
 def draw_perturbations(cfg: PerturbConfig = PerturbConfig()) -> list[Perturbation]:

@@ -121,8 +121,8 @@ class SimConfig:
     object_mass_kg: float = 1.0
     """Object mass, kg."""
     strict: bool = False
-    """Run ``strict_steps`` under gravity along each of the six axis directions and report the worst
-    displacement (instead of ``steps`` along ``gravity_dir``)."""
+    """Run `strict_steps` under gravity along each of the six axis directions and report the worst
+    displacement (instead of `steps` along `gravity_dir`)."""
     strict_steps: int = 240
     """Steps of each direction of the strict test (1 s)."""
     crop_hand_faces_m: float | None = 0.01
@@ -141,7 +141,7 @@ class PreparedObject:
     """An object ready for simulation: its V-HACD file and base position (object frame, metres)."""
 
     vhacd_path: str
-    """OBJ of the convex hulls, vertices relative to ``centre``."""
+    """OBJ of the convex hulls, vertices relative to `centre`."""
     centre: tuple[float, float, float]
     """Vertex mean of the object mesh: base position and centre of mass."""
     vertices: Float[np.ndarray, "num_verts 3"]

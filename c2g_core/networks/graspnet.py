@@ -46,7 +46,7 @@ class GraspLossWeights:
     joint_limit: float = 0.0
     """Anatomical joint-limit penalty (not in the paper; logged, off by default)."""
     grip: float = 0.0
-    """Grip loss of the predicted hand's contacts (``c2g_core.losses.grip``; not in the paper; off by default, and
+    """Grip loss of the predicted hand's contacts (`c2g_core.losses.grip`; not in the paper; off by default, and
     then not computed)."""
 
 
@@ -70,7 +70,7 @@ class GraspNetConfig:
     """Reduction of the squared C' - C'' difference over points."""
     frame: Literal["object", "contact"] = "object"
     """Coordinates the network works in: the object frame (the paper), or a frame built from the points and the
-    contact map (``c2g_core.networks.contact_frame``), which makes the prediction rotation- and translation-
+    contact map (`c2g_core.networks.contact_frame`), which makes the prediction rotation- and translation-
     equivariant by construction instead of by SO(3) augmentation (far fewer samples and steps)."""
     weights: GraspLossWeights = GraspLossWeights()
     """Loss weights."""
@@ -81,7 +81,7 @@ class GraspNetConfig:
     lowest weighted consistency + penetration loss against the input map, which needs no GT."""
     wta_relax: float = 0.05
     """Share of each reconstruction term spread evenly over all hypotheses (relaxed winner-takes-all, so that no
-    hypothesis stops learning); used only when ``hypotheses`` > 1."""
+    hypothesis stops learning); used only when `hypotheses` > 1."""
 
 
 def gt_hand(hand: HandModel, batch: GraspSample) -> tuple[Tensor, Tensor]:

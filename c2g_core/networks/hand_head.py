@@ -30,8 +30,8 @@ class HandPrediction(NamedTuple):
     """A predicted batch of hands in the object frame."""
 
     params: HandParams
-    """Axis-angle parameters; ``hand_pose`` is the absolute articulation (pose the hand with
-    ``hand.forward_rotmats(rotmats, transl=...)`` or ``hand(g, hand.hand_pose_from_full(p), transl=...)``)."""
+    """Axis-angle parameters; `hand_pose` is the absolute articulation (pose the hand with
+    `hand.forward_rotmats(rotmats, transl=...)` or `hand(g, hand.hand_pose_from_full(p), transl=...)`)."""
     rotmats: Float[Tensor, "batch 16 3 3"]
     """Local joint rotations, root first (MANO order)."""
     vertices: Float[Tensor, "batch num_verts 3"]

@@ -43,9 +43,9 @@ class PointNetOutput(NamedTuple):
     global_feat: Float[Tensor, "batch global_dim"]
     """Max-pooled global feature (last layer, no ReLU before the pool)."""
     input_transform: Float[Tensor, "batch 3 3"] | None
-    """The learnt xyz transform (``xyz @ T``), if enabled."""
+    """The learnt xyz transform (`xyz @ T`), if enabled."""
     feature_transform: Float[Tensor, "batch k k"] | None
-    """The learnt feature transform, if enabled (regularise with ``||T Tᵀ - I||²`` if wanted)."""
+    """The learnt feature transform, if enabled (regularise with `||T Tᵀ - I||²` if wanted)."""
 
 
 class PointwiseNorm(nn.Module):

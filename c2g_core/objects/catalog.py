@@ -66,11 +66,10 @@ class CatalogConfig:
         ("bowl", 10), ("cellphone", 10), ("remote", 10), ("wineglass", 10), ("flashlight", 10),
         ("banana", 10), ("mug", 10), ("hammer", 10), ("knife", 10), ("blob", 40),
     )  # fmt: skip
-    """Extra train objects, ``(category or "blob", count)``, drawn after the objects above from a random stream of
+    """Extra train objects, `(category or "blob", count)`, drawn after the objects above from a random stream of
     their own and appended to train, so the objects above, their order and their shards are the same with or
-    without them. The shipped extension adds objects of the categories in which the physics filter passes at least
-    9 % of the candidates (dataset card, "Per category"): the vertical-walled and spherical categories (can, jar,
-    box, fruit) pass under 3 %, so the train split needs more graspable objects to have 500 with 10 grasps."""
+    without them. The shipped extension adds objects of the categories the physics filter passes most often
+    (docs/dataset_card.md, "Per category")."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,7 +79,7 @@ class CatalogEntry:
     recipe: ObjectRecipe
     """How to regenerate the mesh."""
     split: str
-    """``"train"``, ``"val"`` or ``"test"``."""
+    """`"train"`, `"val"` or `"test"`."""
     extents: tuple[float, float, float]
     """Bounding-box extents in metres."""
     volume: float

@@ -50,9 +50,9 @@ class RefineConfig:
     """Adam steps."""
     lr: float = 2e-3
     """Adam learning rate: the official code's 2e-3 (the paper says 2e-4, which removes less penetration in 200 steps;
-    chosen on the val split, README "Refinement settings")."""
+    docs/results.md, "Refinement settings")."""
     w_cst: float = 0.1
-    """Weight of the contact-consistency loss ‖C′ − C″‖² (reduced over points by ``consistency_reduction``)."""
+    """Weight of the contact-consistency loss ‖C′ − C″‖² (reduced over points by `consistency_reduction`)."""
     w_ptr: float = 2.0
     """Weight of the penetration loss (object points inside the hand)."""
     w_reg: float = 0.2
@@ -60,16 +60,15 @@ class RefineConfig:
     w_hand_sdf: float = 0.0
     """Extra weight on Σ relu(−sdf) of hand vertices inside the object (not in the paper; 0 keeps it out)."""
     w_grip: float = 0.0
-    """Weight of the grip loss (``c2g_core.losses.grip``: how far the hand's contacts are from balancing; not in the
+    """Weight of the grip loss (`c2g_core.losses.grip`: how far the hand's contacts are from balancing; not in the
     paper; 0 keeps it out). Needs the object normals."""
     penetration_form: Literal["paper", "code"] = "paper"
     """'paper': mean distance over interior points; 'code': sum of squared distances."""
     consistency_reduction: Literal["mean", "sum"] = "mean"
     """Reduce the consistency loss over the object points by their mean (default) or sum. The paper writes the
-    squared norm (a sum), but with its weights and a sum over 2048 points ω0·L_cst dwarfs ω1·L_ptr (about 6 against
-    0.01 for a typical generated hand) and PAP barely moves the hand out of the object; the per-point mean restores
-    the balance the paper's PAP results imply (the official code's weights also let penetration dominate). Compared
-    by ``tools/compare_refine.py``."""
+    squared norm (a sum), but with its weights a sum over 2048 points makes the consistency term dwarf the
+    penetration term, and PAP barely moves the hand out of the object; the per-point mean restores the balance the
+    paper's PAP results imply (docs/results.md, "Refinement settings")."""
     consistency_on_prior: bool = True
     """Measure C″ against the hand's contact-prone prior vertices (paper) instead of all vertices (code)."""
     selection: SelectionConfig = SelectionConfig()

@@ -23,9 +23,9 @@ class SelectionConfig:
     """Thresholds of the part-selection rule (counts of hand vertices inside the object)."""
 
     skip_min: int = 0
-    """Skip refinement (free nothing) when ``skip_min < n < skip_max`` penetrating vertices in all (0, 0: never)."""
+    """Skip refinement (free nothing) when `skip_min < n < skip_max` penetrating vertices in all (0, 0: never)."""
     skip_max: int = 0
-    """See ``skip_min``; the official code uses 3 ≤ n ≤ 14, i.e. skip_min 2, skip_max 15."""
+    """See `skip_min`; the official code uses 3 ≤ n ≤ 14, i.e. skip_min 2, skip_max 15."""
     palm_min: int = 1
     """Palm vertices inside the object from which every block is freed (the paper: any)."""
     finger_min: int = 1

@@ -58,7 +58,7 @@ class SynthCommand:
 
 @dataclasses.dataclass(frozen=True)
 class ExportCommand:
-    """Export kept grasps per object as object.obj + grasps.npz (the ``c2g generate`` format)."""
+    """Export kept grasps per object as object.obj + grasps.npz (the format c2g generate writes)."""
 
     split: str = "test"
     """Split to export: train, val or test."""
@@ -69,8 +69,8 @@ class ExportCommand:
     root: Path = Path("assets/data/grasps")
     """Root of the grasp shards."""
     min_grasps_per_object: int | None = None
-    """Export only objects with at least this many grasps (default: the split's grasp set, 20 for val and test,
-    1 for train; 1 exports every object that has a grasp)."""
+    """Export only objects with at least this many grasps; None: the split's grasp set (20 for val and test, 1 for
+    train); 1 exports every object that has a grasp."""
     num_points: int = 2048
     """Object surface points per object (seeded) for the contact maps."""
     catalog: Path = DEFAULT_CATALOG_PATH
@@ -110,7 +110,7 @@ class VerifyCommand:
     """Regenerate committed shards from the settings recorded in them and check that they come out byte-identical."""
 
     shards: tyro.conf.Positional[tuple[Path, ...]]
-    """Shard files to check (``assets/data/grasps/<split>/shard_<i>_of_<n>[_seed<s>].npz``)."""
+    """Shard files to check (`assets/data/grasps/<split>/shard_<i>_of_<n>[_seed<s>].npz`)."""
     workers: int = 2
     """Worker processes (results do not depend on it)."""
     catalog: Path = DEFAULT_CATALOG_PATH
@@ -125,7 +125,7 @@ class RejudgeCommand:
     splits: tuple[str, ...] = ("test", "val", "train")
     """Splits to re-judge, in this order."""
     shards: tuple[Path, ...] = ()
-    """Re-judge only these shard files (instead of every shard of ``splits``)."""
+    """Re-judge only these shard files (instead of every shard of `splits`)."""
     root: Path = Path("assets/data/grasps")
     """Root of the grasp shards."""
     runs: int = 8

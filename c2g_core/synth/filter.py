@@ -58,7 +58,7 @@ class FilterConfig:
     cradle_max_up: float = 0.5
     """Reject hands whose palm normal has a +z component above this (palm under the object, facing up)."""
     palm_out_test: bool = True
-    """Also require SD ≤ ``max_sd_cm`` with gravity along the palm normal (pulling the object out of the palm)."""
+    """Also require SD ≤ `max_sd_cm` with gravity along the palm normal (pulling the object out of the palm)."""
     axis_test: bool = True
     """Record for kept grasps how many of the six axis gravity directions hold (not a filter)."""
     contact_threshold_m: float = 0.004
@@ -70,7 +70,7 @@ class FilterConfig:
     robust_seed: int = 0
     """Seed of the robust tests' perturbation set."""
     min_hold_rate: float = 0.75
-    """Hold rate a grasp needs in each robust SD test (with ``robust_runs > 0``)."""
+    """Hold rate a grasp needs in each robust SD test (with `robust_runs > 0`)."""
 
 
 class FilterResult(NamedTuple):

@@ -72,7 +72,7 @@ class InitConfig:
     templates: tuple[str, ...] = TEMPLATE_NAMES
     """Templates to draw from (cycled over the batch)."""
     template_weights: tuple[float, ...] = (0.4, 0.2, 0.25, 0.15)
-    """Share of the batch given to each template (same order as ``templates``)."""
+    """Share of the batch given to each template (same order as `templates`)."""
     candidates_per_hand: int = 50
     """Hull samples per hand before farthest-point sampling."""
     wrap_fraction: float = 0.7
@@ -92,7 +92,7 @@ class InitState(NamedTuple):
     angles: Float[Tensor, "batch 15 3"]
     """Anatomical (twist, spread, bend) angles, radians."""
     template: Int[Tensor, " batch"]
-    """Index into ``TEMPLATE_NAMES``."""
+    """Index into `TEMPLATE_NAMES`."""
 
 
 class HandFrame(NamedTuple):

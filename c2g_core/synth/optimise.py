@@ -41,7 +41,7 @@ class OptimConfig:
     """Annealed gradient optimisation of the grasp energy."""
 
     iterations: int = 800
-    """Optimisation steps per batch (``c2g data synth`` sets it from ``--iterations``)."""
+    """Optimisation steps per batch (`c2g data synth` sets it from `--iterations`)."""
     step_size: float = 0.005
     """Initial step of the normalised gradient update (metres for translation, radians for angles)."""
     step_final_ratio: float = 0.05
@@ -79,7 +79,7 @@ class CloseConfig:
     coarse_step: float = 0.03
     """Bend increment per step of every joint of a closing finger, radians."""
     fine_step: float = 0.006
-    """Bend increment once a finger is within ``contact_dist``, radians."""
+    """Bend increment once a finger is within `contact_dist`, radians."""
     max_steps: int = 60
     """Upper bound on closing steps."""
     contact_dist: float = 0.0015
@@ -89,7 +89,7 @@ class CloseConfig:
     squeeze: float = 0.0005
     """Fine steps continue until a finger is this deep inside the surface (then the last one is reverted)."""
     open_step: float = 0.03
-    """Opening increment for fingers that start deeper than ``max_penetration``, radians."""
+    """Opening increment for fingers that start deeper than `max_penetration`, radians."""
     thumb_twist_ratio: float = 0.5
     """CMC twist increment of the closing thumb per unit bend increment."""
     thumb_spread_ratio: float = 0.5

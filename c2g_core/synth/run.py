@@ -52,9 +52,9 @@ class SynthConfig:
     split: str = "train"
     """Catalog split to synthesise: train, val or test."""
     shard: str = "all/1"
-    """Shard(s) to make, ``i/n`` (shard i of n; objects k with k % n == i) or ``all/n`` (every shard of n)."""
+    """Shard(s) to make, `i/n` (shard i of n; objects k with k % n == i) or `all/n` (every shard of n)."""
     seed: int = 0
-    """Seed (≥ 0) of this pass over the split; s > 0 writes ``shard_<i>_of_<n>_seed<s>.npz`` beside seed 0's."""
+    """Seed (≥ 0) of this pass over the split; s > 0 writes `shard_<i>_of_<n>_seed<s>.npz` beside seed 0's."""
     # Each object's round seeds derive from it and the object id; the dataset reads every pass, so a second seed
     # adds grasps to objects that already have some.
     grasps_per_object: int = 10
@@ -62,9 +62,9 @@ class SynthConfig:
     hands_per_object: int = 32
     """Optimised candidate hands per round."""
     max_rounds: int = 3
-    """Rounds of ``hands_per_object`` candidates per object at most (stop early once enough are kept)."""
+    """Rounds of `hands_per_object` candidates per object at most (stop early once enough are kept)."""
     iterations: int = 800
-    """Optimisation steps per round (sets ``optim.iterations``)."""
+    """Optimisation steps per round (sets `optim.iterations`)."""
     limit_objects: int | None = None
     """Use only the first N objects of the split (before sharding); None for all."""
     object_ids: tuple[str, ...] = ()
@@ -72,9 +72,9 @@ class SynthConfig:
     skip_object_ids: tuple[str, ...] = ()
     """Leave these object ids out of their shards (after sharding, so every other object keeps its shard)."""
     out: Path = Path("assets/data/grasps")
-    """Output root; shards go to ``<out>/<split>/shard_<i>_of_<n>.npz``."""
+    """Output root; shards go to `<out>/<split>/shard_<i>_of_<n>.npz`."""
     work_dir: Path | None = None
-    """Folder of per-object checkpoints; ``<out>/.partial`` when None."""
+    """Folder of per-object checkpoints; `<out>/.partial` when None."""
     catalog: Path = DEFAULT_CATALOG_PATH
     """Object catalog JSON."""
     workers: int = 2

@@ -22,20 +22,20 @@ class TrainerConfig:
     lr: float = 1e-4
     """Adam learning rate (the peak rate under a schedule)."""
     lr_schedule: Literal["constant", "cosine"] = "constant"
-    """'constant' (the paper), or 'cosine': linear warm-up over ``warmup_steps``, then cosine decay to
-    ``min_lr_ratio``·lr at the last step (of ``max_steps``, or of ``epochs``)."""
+    """'constant' (the paper), or 'cosine': linear warm-up over `warmup_steps`, then cosine decay to
+    `min_lr_ratio`·lr at the last step (of `max_steps`, or of `epochs`)."""
     warmup_steps: int = 0
     """Linear warm-up steps of the cosine schedule."""
     min_lr_ratio: float = 0.05
-    """Final learning rate of the cosine schedule, as a fraction of ``lr``."""
+    """Final learning rate of the cosine schedule, as a fraction of `lr`."""
     kl_factor_start: float = 1.0
-    """Factor on the model's KL weight at the start of the ``kl_ramp`` (1 with ``kl_factor_end`` 1: the paper)."""
+    """Factor on the model's KL weight at the start of the `kl_ramp` (1 with `kl_factor_end` 1: the paper)."""
     kl_factor_end: float = 1.0
-    """Factor on the model's KL weight from the end of the ``kl_ramp`` on; e.g. start 0, end 1 is a KL warm-up,
+    """Factor on the model's KL weight from the end of the `kl_ramp` on; e.g. start 0, end 1 is a KL warm-up,
     start 1, end 10 pulls the posterior back to the prior late in training."""
     kl_ramp: tuple[float, float] = (0.0, 1.0)
-    """Fractions of the run (of ``max_steps``, or of ``epochs``) over which the KL factor goes linearly from
-    ``kl_factor_start`` to ``kl_factor_end``."""
+    """Fractions of the run (of `max_steps`, or of `epochs`) over which the KL factor goes linearly from
+    `kl_factor_start` to `kl_factor_end`."""
     weight_decay: float = 0.0
     """Adam weight decay (the paper: none; the official code: 5e-4)."""
     epochs: int = 130
@@ -88,15 +88,15 @@ class RunConfig:
     data: Path | None = None
     """Root of the C2G-Synth dataset (None: a small built-in synthetic set, for smoke runs)."""
     resume: bool = False
-    """Continue from the newest checkpoint in ``out/checkpoints`` (without it, an existing run is an error)."""
+    """Continue from the newest checkpoint in `out/checkpoints` (without it, an existing run is an error)."""
     hand: Path | None = None
     """Hand model file (MANO pkl or converted npz); None: the embedded default hand."""
     flat_hand_mean: bool = True
-    """Whether the given MANO file is used with a flat mean pose (only for ``hand``)."""
+    """Whether the given MANO file is used with a flat mean pose (only for `hand`)."""
     trainer: TrainerConfig = TrainerConfig()
     """Optimisation, logging and checkpointing."""
     synthetic: SyntheticDataConfig = SyntheticDataConfig()
-    """The synthetic data used when ``data`` is None."""
+    """The synthetic data used when `data` is None."""
 
 
 @dataclasses.dataclass(frozen=True)

@@ -37,7 +37,7 @@ class TrainResult(NamedTuple):
     checkpoint: Path | None
     """The last step checkpoint (with optimiser state)."""
     model_path: Path | None
-    """The exported network (fp32, no optimiser state): ``out/model.safetensors``."""
+    """The exported network (fp32, no optimiser state): `out/model.safetensors`."""
     skipped_steps: int
 
 

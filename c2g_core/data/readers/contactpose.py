@@ -272,7 +272,7 @@ class ContactPoseRecord(NamedTuple):
     sample: GraspSample
     grasp: ContactPoseGrasp
     betas: np.ndarray
-    """The subject's betas (``sample.hand_verts`` use them; the parameters are mean-shape)."""
+    """The subject's betas (`sample.hand_verts` use them; the parameters are mean-shape)."""
     point_ids: np.ndarray
     """Indices of the sampled mesh vertices."""
 

@@ -287,7 +287,7 @@ class ObManRecord(NamedTuple):
     fit_residual: float
     """Mean vertex residual of the MANO refit, metres."""
     convention: str
-    """Which articulation fitted: ``"pca"``, ``"pca+mean"``, ``"hand_pose"`` or ``"hand_pose+mean"``."""
+    """Which articulation fitted: `"pca"`, `"pca+mean"`, `"hand_pose"` or `"hand_pose+mean"`."""
 
 
 def _world_to_frame(meta: ObManMeta, frame: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
