@@ -42,13 +42,14 @@ def shortfalls(root: Path, split: str, bar: float, target: int, min_current: int
 
 
 def commands(
-    need: dict[str, int], split: str, bar: float, seed: int, iterations: int, max_rounds: int
+    need: dict[str, int], split: str, bar: float, seed: int, iterations: int, max_rounds: int, root: Path
 ) -> list[list[str]]:
     """One `c2g data synth` command per group of objects that lack about as many grasps."""
     groups: dict[int, list[str]] = {}
     for oid, n in need.items():
         groups.setdefault(5 * -(-n // 5), []).append(oid)  # round the need up to a multiple of 5
-    return [[".venv/bin/c2g", "data", "synth", "default", "--split", split, "--shard", "all/1", "--seed", str(seed + i),
+    return [[sys.executable, "-m", "c2g_core.scripts.main", "data", "synth", "default", "--split", split,
+             "--out", str(root), "--shard", "all/1", "--seed", str(seed + i),
              "--grasps-per-object", str(n), "--max-rounds", str(max_rounds), "--iterations", str(iterations),
              "--filter.robust-runs", "8", "--filter.min-hold-rate", str(bar), "--object-ids", *sorted(ids)]
             for i, (n, ids) in enumerate(sorted(groups.items()))]  # fmt: skip
@@ -69,7 +70,7 @@ def main() -> None:
     need = shortfalls(args.root, args.split, args.bar, args.target, args.min_current)
     print(f"{args.split}: {len(need)} objects short of {args.target} grasps holding in ≥ {args.bar:.0%} of both "
           f"robust tests: " + ", ".join(f"{k} −{v}" for k, v in need.items()))  # fmt: skip
-    for cmd in commands(need, args.split, args.bar, args.seed, args.iterations, args.max_rounds):
+    for cmd in commands(need, args.split, args.bar, args.seed, args.iterations, args.max_rounds, args.root):
         print(" ".join(cmd), flush=True)
         if args.run:
             subprocess.run(cmd, check=True)

@@ -156,7 +156,8 @@ def rejudge_arrays(arrays: dict[str, np.ndarray], recipes: dict[str, ObjectRecip
 
 def rejudge_shard(path: Path, cfg: RejudgeConfig = RejudgeConfig(), catalog: Path = DEFAULT_CATALOG_PATH,
                   work_dir: Path | None = None) -> bool:  # fmt: skip
-    """Re-judge one final shard in place; returns False when it was already re-judged with these settings.
+    """Re-judge one final shard in place; returns False when it was already re-judged with these settings or made
+    with the robust filter.
 
     Raises:
         ValueError: When the shard was re-judged with other settings (re-judge a fresh copy instead).
@@ -168,6 +169,8 @@ def rejudge_shard(path: Path, cfg: RejudgeConfig = RejudgeConfig(), catalog: Pat
         if meta["rejudge"] != cfg.content():
             raise ValueError(f"{path} was re-judged with {meta['rejudge']}, not {cfg.content()}")
         return False
+    if meta.get("config", {}).get("filter", {}).get("robust_runs", 0) > 0:
+        return False  # made with the robust filter: its hold rates are already recorded
     recipes = {r.object_id: r for r in read_catalog(catalog)[meta["split"]]}
     root = path.parent.parent
     work = (Path(work_dir) if work_dir is not None else root / ".partial") / "rejudge" / meta["split"] / path.stem

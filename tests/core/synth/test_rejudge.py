@@ -103,3 +103,10 @@ def test_a_single_run_filter_records_the_settings_it_always_did(smoke_cfg) -> No
     assert set(synth_run.ROBUST_FILTER_FIELDS) <= set(synth_run.content_config(robust)["filter"])
     again = synth_run.config_from_meta({"version": synth_run.SYNTH_VERSION, "config": plain})
     assert synth_run.content_config(again) == plain and again.filter == smoke_cfg.filter
+
+
+def test_a_shard_made_with_the_robust_filter_is_not_re_judged(smoke_cfg, tmp_path) -> None:
+    robust = dataclasses.replace(smoke_cfg.filter, robust_runs=2, min_hold_rate=0.0)
+    path = synth_run.run_synth(dataclasses.replace(smoke_cfg, out=tmp_path, filter=robust))[0]
+    before = path.read_bytes()
+    assert rejudge_shard(path, FAST) is False and path.read_bytes() == before
