@@ -11,6 +11,7 @@ from typing import Annotated, Literal
 
 import tyro
 
+from c2g_core.atomic import write_bytes_atomic
 from c2g_core.pipeline import EngineConfig
 from c2g_core.refine import RefineConfig
 
@@ -83,8 +84,7 @@ def export_gif(cfg: VizConfig) -> Path:
     t = time.perf_counter()
     data, backend = interpolation_gif(engine, obj, z_a, z_b, cfg.frames, cfg.size, cfg.interpolation, cfg.renderer)
     out = cfg.export_gif
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_bytes(data)
+    write_bytes_atomic(out, data)
     print(f"c2g-viz: wrote {out} ({cfg.frames} frames, {cfg.size}×{cfg.size}, {backend}, "
           f"{time.perf_counter() - t:.1f} s)")  # fmt: skip
     return out

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from c2g_core.atomic import write_atomic
 from c2g_core.data import store as gs
 from c2g_core.geometry.contact import compute_contact_map
 from c2g_core.geometry.sampling import sample_surface_points
@@ -70,9 +71,7 @@ def export_split(
         contact = compute_contact_map(torch.as_tensor(pts)[None].expand(len(idx), -1, -1), verts)
         folder = Path(out) / oid
         folder.mkdir(parents=True, exist_ok=True)
-        tmp = folder / ".object.obj.tmp"
-        mesh.export(tmp, file_type="obj")
-        tmp.replace(folder / "object.obj")
+        write_atomic(folder / "object.obj", lambda p, m=mesh: m.export(p, file_type="obj"))
         arrays = {
             "hand_verts": verts.numpy().astype(np.float32), "hand_faces": hand.faces.numpy().astype(np.int64),
             "global_orient": cols["global_orient"][idx], "hand_pose": cols["hand_pose"][idx],

@@ -8,13 +8,13 @@ the MANO form ``(R_x R, R_x (J0 + T) + t_x - J0)`` — see :func:`compose_rigid_
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 from jaxtyping import Float
+
+from c2g_core.atomic import atomic_open
 
 
 class DatasetFormatError(ValueError):
@@ -32,30 +32,16 @@ class HandFitError(DatasetFormatError):
 def atomic_save_npz(path: str | Path, **arrays: np.ndarray) -> Path:
     """Write a pickle-free, uncompressed ``.npz`` atomically (temporary file in the same folder, then rename)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **{k: np.asarray(v) for k, v in arrays.items()})
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_open(path) as f:
+        np.savez(f, **{k: np.asarray(v) for k, v in arrays.items()})
     return path
 
 
 def atomic_save_npy(path: str | Path, array: np.ndarray) -> Path:
     """Write one array as ``.npy`` atomically (readable with ``mmap_mode``; never pickled)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.save(f, np.asarray(array), allow_pickle=False)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_open(path) as f:
+        np.save(f, np.asarray(array), allow_pickle=False)
     return path
 
 

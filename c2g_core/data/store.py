@@ -18,13 +18,14 @@ from __future__ import annotations
 import io
 import json
 import logging
-import os
 import re
 import zipfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+
+from c2g_core.atomic import atomic_path
 
 SHARD_RE = re.compile(r"^shard_(\d{3})_of_(\d{3})(?:_seed([1-9]\d*))?\.npz$")
 """Final shard file names; groups: index, count, seed (None for seed 0)."""
@@ -103,9 +104,7 @@ def partial_dir(
 def write_npz_atomic(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
     """Write arrays as an uncompressed ``.npz`` with fixed timestamps (same arrays → same bytes), atomically."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED) as zf:
+    with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_STORED) as zf:
         for name in sorted(arrays):
             arr = np.asarray(arrays[name])
             if arr.dtype == object:
@@ -115,7 +114,6 @@ def write_npz_atomic(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
             info = zipfile.ZipInfo(f"{name}.npy", date_time=_ZIP_DATE)
             info.external_attr = 0o644 << 16
             zf.writestr(info, buf.getvalue())
-    os.replace(tmp, path)
 
 
 def read_npz(path: Path) -> dict[str, np.ndarray]:

@@ -22,6 +22,7 @@ import torch
 from jaxtyping import Float, Int
 from torch import Tensor
 
+from c2g_core.atomic import atomic_open
 from c2g_core.geometry.distance import plain_mesh_arrays, signed_distance
 from c2g_core.geometry.objects import ObjectMesh
 
@@ -152,8 +153,6 @@ def build_sdf_grid(
     values32 = values.astype(np.float32)
     lo32, hi32 = lo.astype(np.float32), hi.astype(np.float32)
     if cache_file is not None:
-        cache_file.parent.mkdir(parents=True, exist_ok=True)
-        tmp = cache_file.with_suffix(".tmp.npz")
-        np.savez(tmp, values=values32, bbox_min=lo32, bbox_max=hi32)
-        tmp.replace(cache_file)
+        with atomic_open(cache_file) as fh:
+            np.savez(fh, values=values32, bbox_min=lo32, bbox_max=hi32)
     return SdfGrid(values=torch.from_numpy(values32), bbox_min=torch.from_numpy(lo32), bbox_max=torch.from_numpy(hi32))

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from c2g_core.assets import DEFAULT_HAND_PATH
+from c2g_core.atomic import atomic_open
 from c2g_core.hand.model import REQUIRED_KEYS, HandModel
 
 
@@ -169,10 +170,8 @@ def write_mano_npz(data: dict[str, np.ndarray], out: str | Path) -> Path:
         if arr.dtype == object:
             raise ValueError(f"entry '{k}' is not a plain array")
         clean[k] = arr
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp.npz")
-    np.savez_compressed(tmp, **clean)
-    tmp.replace(out)
+    with atomic_open(out) as f:
+        np.savez_compressed(f, **clean)
     return out
 
 

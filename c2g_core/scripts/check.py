@@ -13,6 +13,7 @@ from typing import Annotated, Literal
 import numpy as np
 import tyro
 
+from c2g_core.atomic import write_text_atomic
 from c2g_core.metrics.robust import DEFAULT_MIN_HOLD_RATE
 
 log = logging.getLogger(__name__)
@@ -158,10 +159,7 @@ def run_check(cfg: CheckConfig) -> dict:
                             "min_hold_rate": cfg.min_hold_rate},
                "seconds": time.perf_counter() - t0, "grasps": records}  # fmt: skip
     if cfg.out is not None:
-        cfg.out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = cfg.out.with_name(f".{cfg.out.name}.tmp")
-        tmp.write_text(json.dumps(summary, indent=2))
-        tmp.replace(cfg.out)
+        write_text_atomic(cfg.out, json.dumps(summary, indent=2))
     return summary
 
 

@@ -30,6 +30,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from c2g_core.atomic import write_text_atomic
 from c2g_core.data import store as gs
 from c2g_core.hand.mano import default_hand
 from c2g_core.objects.catalog import DEFAULT_CATALOG_PATH, read_catalog
@@ -270,9 +271,7 @@ def _check_partial_config(pdir: Path, cfg: SynthConfig) -> None:
                 f"or delete that folder to start the shard again"
             )
         return
-    tmp = path.with_name(".config.json.tmp")
-    tmp.write_text(want)
-    tmp.replace(path)
+    write_text_atomic(path, want)
 
 
 def run_synth(cfg: SynthConfig) -> list[Path]:

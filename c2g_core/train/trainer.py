@@ -22,6 +22,7 @@ from torch import Tensor, nn
 from torch.utils.data import DataLoader, Dataset, default_collate
 
 from c2g_core import checkpoint as ckpt
+from c2g_core.atomic import write_atomic
 from c2g_core.losses.total import total_loss
 from c2g_core.structs import GraspSample
 from c2g_core.train.augment import augment_batch, wrist_position
@@ -436,9 +437,6 @@ def plot_curves(out: Path) -> Path | None:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.12, top=0.92, wspace=0.2)
-    path = out / "curves.png"
-    tmp = out / ".curves.tmp.png"
-    fig.savefig(tmp, dpi=80)
+    path = write_atomic(out / "curves.png", lambda p: fig.savefig(p, dpi=80, format="png"))
     plt.close(fig)
-    os.replace(tmp, path)
     return path
