@@ -19,6 +19,7 @@ import torch
 from jaxtyping import Float
 
 from c2g_core.assets import DEFAULT_CHECKPOINT_DIR
+from c2g_core.errors import UserInputError
 from c2g_core.geometry.objects import ObjectMesh
 from c2g_core.geometry.sdf import SdfGrid, build_sdf_grid
 from c2g_core.hand.mano import default_hand
@@ -67,6 +68,10 @@ def _with_overrides(cfg: RefineConfig | None, mode: str | None, steps: int | Non
     cfg = cfg if cfg is not None else RefineConfig()
     changes = {k: v for k, v in (("mode", mode), ("steps", steps)) if v is not None}
     return dataclasses.replace(cfg, **changes) if changes else cfg
+
+
+class MissingWeightsError(UserInputError, FileNotFoundError):
+    """The weights folder lacks the networks' checkpoints."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,7 +152,7 @@ class GraspEngine:
             hint = (f" The folder holds pickle checkpoints {pickles}, which c2g never loads: convert them once with "
                     "safetensors (`safetensors.torch.save_file(torch.load(PATH), OUT.safetensors)` in an environment "
                     "you trust) and keep the config beside them." if pickles else "")  # fmt: skip
-            raise FileNotFoundError(
+            raise MissingWeightsError(
                 f"no trained weights in '{directory}' (missing {missing}). Train them with `c2g train contact` and "
                 "`c2g train grasp`, or pass --checkpoint DIR holding contact_cvae.safetensors and graspnet.safetensors."
                 + hint

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import sys
 import time
 from pathlib import Path
 from typing import Annotated, Literal
@@ -12,6 +11,7 @@ from typing import Annotated, Literal
 import tyro
 
 from c2g_core.atomic import write_bytes_atomic
+from c2g_core.errors import ArgumentError, user_errors_as_one_line
 from c2g_core.pipeline import EngineConfig
 from c2g_core.refine import RefineConfig
 
@@ -26,6 +26,9 @@ class VizConfig:
 
     object: str = "mug"
     """Object mesh (.obj .ply .stl .off .glb) or the bare name of a bundled object (mug, duck, bunny, ...)."""
+    units: Literal["m", "cm", "mm"] | None = None
+    """Units of the object file. None: metres, and an object over 1 m or under 1 cm is refused with the units that
+    would fit."""
     host: str = "127.0.0.1"
     """Address to listen on. Anything but the loopback address exposes the viewer to your network (warned)."""
     port: int = 8080
@@ -57,19 +60,17 @@ class VizConfig:
 def _load_engine(cfg: VizConfig):
     from c2g_core.pipeline import load_engine  # noqa: PLC0415
 
-    try:
-        return load_engine(cfg.engine)
-    except FileNotFoundError as err:
-        sys.exit(f"c2g-viz: cannot load the networks: {err}")
+    return load_engine(cfg.engine)
 
 
 def _load_object(cfg: VizConfig):
-    from c2g_core.geometry import ObjectLoadError, load_object  # noqa: PLC0415
+    from c2g_core.geometry import load_object  # noqa: PLC0415
+    from c2g_core.geometry.objects import require_hand_scale  # noqa: PLC0415
 
-    try:
-        return load_object(cfg.object, num_points=cfg.engine.num_points)
-    except ObjectLoadError as err:
-        sys.exit(f"c2g-viz: {err}")
+    obj = load_object(cfg.object, units=cfg.units or "m", num_points=cfg.engine.num_points)
+    if cfg.units is None:
+        require_hand_scale(obj, cfg.object)
+    return obj
 
 
 def export_gif(cfg: VizConfig) -> Path:
@@ -78,7 +79,7 @@ def export_gif(cfg: VizConfig) -> Path:
 
     assert cfg.export_gif is not None
     if cfg.frames < 2:
-        sys.exit("c2g-viz: --frames must be at least 2")
+        raise ArgumentError(f"--frames must be at least 2, got {cfg.frames}")
     obj, engine = _load_object(cfg), _load_engine(cfg)
     z_a, z_b = engine.sample_latents(1, cfg.seed_a)[0], engine.sample_latents(1, cfg.seed_b)[0]
     t = time.perf_counter()
@@ -133,7 +134,9 @@ def main(cfg: VizConfig) -> None:
 
 def entrypoint() -> None:
     """Run ``c2g-viz``."""
-    main(tyro.cli(VizConfig))
+    cfg = tyro.cli(VizConfig)
+    with user_errors_as_one_line("c2g-viz"):
+        main(cfg)
 
 
 if __name__ == "__main__":

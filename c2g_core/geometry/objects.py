@@ -27,6 +27,7 @@ import trimesh
 from jaxtyping import Float, Int
 
 from c2g_core.assets import BUNDLED_OBJECTS_DIR
+from c2g_core.errors import UserInputError
 from c2g_core.geometry.repair import clean_mesh, decimate_mesh, repair_mesh
 from c2g_core.geometry.sampling import sample_surface_points
 
@@ -47,7 +48,7 @@ MAX_FACES = 200_000
 """Larger meshes are decimated to this many faces (bounds the memory and time of repair, SDFs and the viewer)."""
 
 
-class ObjectLoadError(ValueError):
+class ObjectLoadError(UserInputError):
     """Raised when an object file cannot be found, read or turned into a usable mesh."""
 
 
@@ -167,6 +168,30 @@ def _read_mesh(path: Path) -> trimesh.Trimesh:
             "Give a surface mesh with faces."
         )
     return loaded
+
+
+class ObjectScaleError(ObjectLoadError):
+    """An object far too large or too small for a hand: most likely a file in other units."""
+
+
+def require_hand_scale(obj: ObjectMesh, source: str) -> None:
+    """Refuse an object whose largest extent is over 1 m or under 1 cm, naming the units that would fit.
+
+    The command line calls this when the user did not give ``--units``, so a file in millimetres ends in one line
+    ("looks like millimetres: pass --units mm") before any slow work, instead of grids sized for a 100 m object.
+
+    Raises:
+        ObjectScaleError: When the size is outside [1 cm, 1 m].
+    """
+    largest = float(np.max(obj.extents))
+    if _SMALL_EXTENT_M <= largest <= _LARGE_EXTENT_M:
+        return
+    fits = [u for u, s in _UNITS.items() if _SMALL_EXTENT_M <= largest * s <= _LARGE_EXTENT_M]
+    names = {"mm": "millimetres", "cm": "centimetres", "m": "metres"}
+    hint = (f"looks like {names[fits[0]]}: pass --units {fits[0]}" if fits
+            else "no unit of m, cm or mm gives a hand-sized object: check the file")  # fmt: skip
+    raise ObjectScaleError(f"{source}: largest extent {largest:.4g} m read as metres; {hint} (or --units m to use it "
+                           "as it is)")  # fmt: skip
 
 
 def _check_size(name: str, extents_m: np.ndarray) -> None:

@@ -15,11 +15,16 @@ import numpy as np
 
 from c2g_core.assets import DEFAULT_HAND_PATH
 from c2g_core.atomic import atomic_open
+from c2g_core.errors import HandFileError
 from c2g_core.hand.model import REQUIRED_KEYS, HandModel
 
 
 class UnsafePickleError(pickle.UnpicklingError):
     """Raised when a pickle asks for a class outside the small list a MANO file needs."""
+
+
+class UnsafeHandFileError(HandFileError, UnsafePickleError):
+    """A hand file whose pickle asks for a class a MANO file does not use (nothing in it is run)."""
 
 
 class _Placeholder:
@@ -146,18 +151,25 @@ def read_mano_dict(path: str | Path) -> dict[str, np.ndarray]:
     """Read a MANO-layout model from ``.pkl`` (restricted unpickler) or ``.npz`` (no pickle allowed)."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(
+        raise HandFileError(
             f"hand model file '{path}' does not exist. Give the path to MANO_RIGHT.pkl (from mano.is.tue.mpg.de) "
             "or to an .npz written by `c2g convert-mano`."
         )
-    if path.suffix == ".npz":
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    else:
-        data = read_mano_pickle(path)
+    try:
+        if path.suffix == ".npz":
+            with np.load(path, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+        else:
+            data = read_mano_pickle(path)
+    except UnsafePickleError as err:
+        raise UnsafeHandFileError(f"not a MANO pickle: {path} ({err}); nothing in it was run") from err
+    except Exception as err:  # truncated or junk files raise many kinds of errors
+        kind = "npz" if path.suffix == ".npz" else "MANO pickle"
+        raise HandFileError(f"not a {kind}: {path} ({type(err).__name__}: {err}). Give MANO_RIGHT.pkl from "
+                            "mano.is.tue.mpg.de or an .npz written by `c2g convert-mano`.") from err  # fmt: skip
     missing = [k for k in REQUIRED_KEYS if k not in data]
     if missing:
-        raise ValueError(f"'{path}' is not a MANO-layout model: it lacks {missing}")
+        raise HandFileError(f"'{path}' is not a MANO-layout model: it lacks {missing}")
     return data
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-import sys
 import time
 from pathlib import Path
 from typing import Annotated, Literal
@@ -14,6 +13,7 @@ import numpy as np
 import tyro
 
 from c2g_core.atomic import write_text_atomic
+from c2g_core.errors import UserInputError
 from c2g_core.metrics.robust import DEFAULT_MIN_HOLD_RATE
 
 log = logging.getLogger(__name__)
@@ -23,7 +23,7 @@ HAND_MESH_SUFFIXES = (".ply", ".obj", ".stl", ".off")
 _UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
 
-class GraspInputError(ValueError):
+class GraspInputError(UserInputError):
     """Raised when a grasp file or folder cannot be read as a grasp set."""
 
 
@@ -183,14 +183,8 @@ def main(cfg: Annotated[CheckConfig, tyro.conf.arg(name="")]) -> None:
     Prints a per-grasp table and the set's GSR, E-GSR (expected GSR over the perturbations) and R-GSR (robust
     GSR). Exit code 0 when the grasps were judged, 2 with one line on bad input.
     """
-    from c2g_core.geometry.objects import ObjectLoadError  # noqa: PLC0415
-
     logging.basicConfig(level=logging.WARNING, format="%(message)s")
-    try:
-        summary = run_check(cfg)
-    except (GraspInputError, ObjectLoadError) as err:
-        print(f"c2g check: error: {err}", file=sys.stderr)
-        raise SystemExit(2) from None
+    summary = run_check(cfg)  # user errors end in one line (the c2g entry point)
     print(format_table(summary["grasps"]))
     line = f"{summary['num_grasps']} grasps: GSR {summary['gsr_pct']:.1f} %"
     if "egsr_pct" in summary:

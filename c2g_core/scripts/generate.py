@@ -15,7 +15,8 @@ import tyro
 from tqdm import tqdm
 
 from c2g_core.atomic import write_atomic
-from c2g_core.geometry.objects import load_object
+from c2g_core.errors import ArgumentError
+from c2g_core.geometry.objects import load_object, require_hand_scale
 from c2g_core.pipeline import EngineConfig, SamplingConfig, load_engine
 from c2g_core.structs import GraspResult
 
@@ -28,8 +29,9 @@ class GenerateConfig:
 
     object: str = "mug.obj"
     """Object mesh (.obj .ply .stl .off .glb) or the bare name of a bundled object."""
-    units: Literal["m", "cm", "mm"] = "m"
-    """Units of the object file; outputs are in metres in the file's own frame after this scale."""
+    units: Literal["m", "cm", "mm"] | None = None
+    """Units of the object file; outputs are in metres in the file's own frame after this scale. None: metres, and
+    an object over 1 m or under 1 cm is refused with the units that would fit."""
     out: Path = Path("out/generate")
     """Output folder (created)."""
     sampling: Annotated[SamplingConfig, tyro.conf.arg(name="")] = SamplingConfig()
@@ -59,9 +61,38 @@ def _to_file_frame(result: GraspResult, offset: np.ndarray) -> dict[str, np.ndar
     }
 
 
+OUTPUT_NAMES = ("grasps.npz", "object.obj", "scene.glb", "summary.json")
+"""What c2g generate writes into its folder, besides one grasp_NNN.ply per hand."""
+
+
+def check_arguments(cfg: GenerateConfig) -> None:
+    """Refuse values that cannot work before any slow work (one line each)."""
+    s = cfg.sampling
+    checks = (("--num-grasps", s.num_grasps, 1), ("--candidates", s.candidates, 1),
+              ("--refine.steps", s.refine.steps, 0), ("--num-points", cfg.engine.num_points, 1))  # fmt: skip
+    for name, value, low in checks:
+        if value < low:
+            raise ArgumentError(f"{name} must be at least {low}, got {value}")
+    if cfg.out.exists() and not cfg.out.is_dir():
+        raise ArgumentError(f"--out {cfg.out} is a file; give a folder (it is created, and an earlier output of "
+                            "c2g generate in it is replaced)")  # fmt: skip
+
+
+def clear_previous_outputs(out: Path) -> list[Path]:
+    """Remove what an earlier c2g generate wrote into ``out`` (so no stale grasp files stay beside new ones)."""
+    old = [out / n for n in OUTPUT_NAMES] + sorted(out.glob("grasp_[0-9][0-9][0-9].ply"))
+    removed = [p for p in old if p.is_file()]
+    for p in removed:
+        p.unlink()
+    return removed
+
+
 def write_outputs(out: Path, arrays: dict[str, np.ndarray], object_mesh: trimesh.Trimesh) -> list[Path]:
-    """Write grasps.npz, object.obj (the object in the same frame), one PLY per hand and scene.glb."""
+    """Write grasps.npz, object.obj (the object in the same frame), one PLY per hand and scene.glb, replacing what
+    an earlier run wrote into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
+    if clear_previous_outputs(out):
+        log.info("replaced the earlier output in %s", out)
 
     def save_npz(path: Path) -> None:
         with open(path, "wb") as f:
@@ -93,8 +124,11 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
     """
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     t0 = time.perf_counter()
+    check_arguments(cfg)
     sampling, refine = cfg.sampling, cfg.sampling.refine
-    obj = load_object(cfg.object, units=cfg.units, num_points=cfg.engine.num_points, seed=sampling.seed)
+    obj = load_object(cfg.object, units=cfg.units or "m", num_points=cfg.engine.num_points, seed=sampling.seed)
+    if cfg.units is None:
+        require_hand_scale(obj, cfg.object)
     engine = load_engine(cfg.engine)
     hand = engine.hand
     t_load = time.perf_counter() - t0
@@ -134,9 +168,9 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
             per_grasp[k]["refined_blocks"] = [n for n, m in zip(BLOCK_NAMES, result.refined_blocks[k]) if m]
         per_grasp[k]["diverged"] = bool(result.diverged[k]) if result.diverged is not None else False
     summary = {
-        "object": obj.name, "source_path": obj.source_path, "units": cfg.units, "num_grasps": sampling.num_grasps,
-        "seed": sampling.seed, "candidates": sampling.candidates, "refine": refine.mode, "steps": refine.steps,
-        "hand": hand.name,
+        "object": obj.name, "source_path": obj.source_path, "units": cfg.units or "m",
+        "num_grasps": sampling.num_grasps, "seed": sampling.seed, "candidates": sampling.candidates,
+        "refine": refine.mode, "steps": refine.steps, "hand": hand.name,
         "timings_s": {"load_s": t_load, **result.timings_s, "total_s": time.perf_counter() - t0},
         **rates,
         "grasps": per_grasp,

@@ -103,7 +103,7 @@ def test_host_warning_is_printed_by_the_command(tmp_path) -> None:
                            "--checkpoint", str(tmp_path / "none")], capture_output=True, text=True, timeout=120,
                           cwd=REPO, check=False)  # fmt: skip
     assert "listening on 0.0.0.0" in proc.stderr, proc.stderr[-2000:]
-    assert proc.returncode != 0 and "cannot load the networks" in proc.stderr
+    assert proc.returncode == 2 and "c2g-viz: error: no trained weights" in proc.stderr
 
 
 # ---------------------------------------------------------------------- uploads

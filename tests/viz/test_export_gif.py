@@ -44,5 +44,5 @@ def test_missing_weights_is_a_clear_error(tmp_path) -> None:
     cmd = [sys.executable, "-m", "c2g_viz.cli", "--object", "mug", "--checkpoint", str(tmp_path),
            "--export-gif", str(tmp_path / "x.gif")]  # fmt: skip
     res = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=120)
-    assert res.returncode != 0 and "cannot load the networks" in res.stderr and "c2g train" in res.stderr
+    assert res.returncode == 2 and "c2g-viz: error: no trained weights" in res.stderr and "c2g train" in res.stderr
     assert "Traceback" not in res.stderr
