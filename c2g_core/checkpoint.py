@@ -16,6 +16,7 @@ Pickle-based files (``.pt``, ``.pth``, ``.ckpt``, ``.pkl``) are refused.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import types
 import typing
@@ -30,6 +31,7 @@ from safetensors.torch import load_file, save_file
 from torch import Tensor
 
 from c2g_core.atomic import write_atomic
+from c2g_core.errors import UserInputError
 
 FORMAT = "c2g-checkpoint-1"
 SUFFIX = ".safetensors"
@@ -38,6 +40,10 @@ PICKLE_SUFFIXES = (".pt", ".pth", ".ckpt", ".pkl", ".pickle", ".bin", ".tar")
 
 class UnsafeCheckpointError(ValueError):
     """Raised for pickle-based checkpoint files, which c2g never loads."""
+
+
+class HandMismatchError(UserInputError):
+    """Weights trained for one hand model loaded with another."""
 
 
 class NonFiniteCheckpointError(ValueError):
@@ -190,6 +196,9 @@ def save_checkpoint(
         "config_yaml": cfg_yaml,
         "optim_param_groups": groups_json,
     }
+    hand = getattr(model, "hand", None)
+    if hand is not None and hasattr(hand, "v_template"):
+        meta["hand"] = hand_identity(hand)
     meta.update({str(k): str(v) for k, v in (metadata or {}).items()})
     write_atomic(yaml_path(path), lambda p: p.write_text(cfg_yaml), fsync=True)
     write_atomic(path, lambda p: save_file(tensors, str(p), metadata=meta), fsync=True)
@@ -280,6 +289,26 @@ def build_model(model_class: str, model_config: Mapping[str, Any], hand: Any = N
     return cls(cfg)
 
 
+def hand_identity(hand: Any) -> str:
+    """A hand model's identity as a checkpoint records it: its vertex count and a hash of its rest mesh and faces."""
+    h = hashlib.sha1()
+    h.update(hand.v_template.detach().cpu().double().numpy().tobytes())
+    h.update(hand.faces.detach().cpu().numpy().astype("int64").tobytes())
+    return f"{hand.num_verts} vertices, sha1 {h.hexdigest()[:12]}"
+
+
+def check_hand(path: Path, recorded: str | None, hand: Any) -> None:
+    """Refuse weights trained for another hand than ``hand`` (checkpoints without a record are the default hand's)."""
+    from c2g_core.hand.mano import default_hand  # noqa: PLC0415  (the hand layer sits above checkpoints)
+
+    wanted = recorded if recorded is not None else hand_identity(default_hand())
+    given = hand_identity(hand if hand is not None else default_hand())
+    if wanted != given:
+        raise HandMismatchError(
+            f"{path} was trained for the hand with {wanted}, but the given hand has {given}: train weights for this "
+            "hand (c2g train grasp --hand FILE) or leave --hand out to use the default hand")
+
+
 def load_model(path: str | Path, hand: Any = None, device: torch.device | str = "cpu") -> torch.nn.Module:
     """Load a network from a checkpoint, in eval mode, float32, on ``device``.
 
@@ -292,6 +321,8 @@ def load_model(path: str | Path, hand: Any = None, device: torch.device | str = 
         The network (``ContactCVAE``, ``GraspNet`` or ``Param2Mesh``).
     """
     ckpt = load_checkpoint(path)
+    if ckpt.metadata["model_class"] in ("GraspNet", "Param2Mesh"):
+        check_hand(Path(path), ckpt.metadata.get("hand"), hand)
     model = build_model(ckpt.metadata["model_class"], ckpt.config.get("model", {}), hand)
     model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in ckpt.model_state.items()})
     return model.to(device).eval()

@@ -108,3 +108,26 @@ def test_unknown_config_keys_are_errors():
         ckpt.dataclass_from_dict(type(CFG.model), {"no_such_field": 1})
     assert dataclasses.is_dataclass(ckpt.dataclass_from_dict(type(CFG.model), {}))
     assert isinstance(ckpt.dataclass_from_dict(type(CFG), {"out": "x"}).out, Path)
+
+
+def test_weights_remember_their_hand_and_refuse_another(tmp_path) -> None:
+    """A GraspNet checkpoint records its hand (vertex count, content hash); loading it with another hand fails clearly."""
+    import dataclasses as dc
+
+    from c2g_core.errors import UserInputError
+    from c2g_core.hand import default_hand, load_mano
+    from c2g_core.hand.mano import DEFAULT_HAND_PATH, read_mano_dict, write_mano_npz
+    from c2g_core.networks import GraspNet, GraspNetConfig, PointNetEncoderConfig
+
+    hand = default_hand()
+    cfg = GraspNetConfig(encoder=PointNetEncoderConfig(in_channels=4, widths=(8, 16), input_transform=False),
+                         hidden_widths=(16, 16))  # fmt: skip
+    path = ckpt.save_checkpoint(tmp_path / "graspnet.safetensors", GraspNet(cfg, hand), {"model": dc.asdict(cfg)})
+    assert ckpt.load_checkpoint(path).metadata["hand"] == ckpt.hand_identity(hand)
+    assert ckpt.load_model(path, hand=hand) is not None and ckpt.load_model(path) is not None
+    data = read_mano_dict(DEFAULT_HAND_PATH)
+    data["v_template"] = data["v_template"] * 1.1
+    other = load_mano(write_mano_npz(data, tmp_path / "other.npz"), flat_hand_mean=True)
+    with pytest.raises(ckpt.HandMismatchError, match="trained for the hand with 1610 vertices") as err:
+        ckpt.load_model(path, hand=other)
+    assert isinstance(err.value, UserInputError) and ckpt.hand_identity(other) in str(err.value)
