@@ -111,7 +111,7 @@ def test_unknown_config_keys_are_errors():
 
 
 def test_weights_remember_their_hand_and_refuse_another(tmp_path) -> None:
-    """A GraspNet checkpoint records its hand (vertex count, content hash); loading it with another hand fails clearly."""
+    """A GraspNet checkpoint records its hand (vertex count, content hash); another hand is refused clearly."""
     import dataclasses as dc
 
     from c2g_core.errors import UserInputError
