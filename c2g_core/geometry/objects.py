@@ -240,6 +240,10 @@ def make_object_mesh(
         ObjectLoadError: If nothing usable is left after cleaning, or the repair fails.
     """
     label = source_path or name
+    raw_vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    non_finite = ~np.isfinite(raw_vertices).all(axis=1) if len(raw_vertices) else np.zeros(0, dtype=bool)
+    faces_in = np.asarray(mesh.faces, dtype=np.int64)
+    bad_faces = int(non_finite[faces_in].any(axis=1).sum()) if len(faces_in) and non_finite.any() else 0
     cleaned = clean_mesh(mesh)
     if len(cleaned.faces) == 0:
         raw = np.asarray(mesh.vertices, dtype=np.float64)
@@ -269,6 +273,9 @@ def make_object_mesh(
             "). Check it, or close it in Blender/MeshLab."
         ) from err
     changes = [s for s in result.steps if s != "convex hull"]  # the convex-hull fallback warns by itself
+    if non_finite.any():
+        changes.insert(0, f"dropped {int(non_finite.sum())} vertices with NaN or infinite coordinates and the "
+                          f"{bad_faces} faces that use them")  # fmt: skip
     if decimation is not None:
         changes.insert(0, f"decimated {num_faces_in} to {len(cleaned.faces)} faces ({decimation})")
     if changes:

@@ -139,3 +139,23 @@ def test_sampling_is_seeded_and_area_weighted() -> None:
     y = load_object("bunny", num_points=256, seed=11)
     assert x is not y and np.array_equal(x.points, y.points)
     assert not np.array_equal(x.points, load_object("bunny", num_points=256, seed=12).points)
+
+
+def test_nan_vertices_are_dropped_and_the_warning_says_so(tmp_path) -> None:
+    import warnings as _w
+
+    import trimesh as _t
+
+    from c2g_core.geometry.objects import ObjectRepairWarning
+
+    box = _t.creation.box(extents=(0.05, 0.05, 0.05))
+    v = np.vstack([box.vertices, [[np.nan, 0.0, 0.0]]])
+    f = np.vstack([box.faces, [[0, 1, len(v) - 1]]])
+    path = tmp_path / "nan_box.obj"
+    path.write_text("".join(f"v {a} {b} {c}\n" for a, b, c in v) + "".join(f"f {a+1} {b+1} {c+1}\n" for a, b, c in f))
+    with _w.catch_warnings(record=True) as caught:
+        _w.simplefilter("always")
+        obj = load_object(path)
+    text = " ".join(str(w.message) for w in caught if issubclass(w.category, ObjectRepairWarning))
+    assert "dropped 1 vertices with NaN or infinite coordinates and the 1 faces that use them" in text
+    assert obj.watertight and np.isfinite(obj.vertices).all()
