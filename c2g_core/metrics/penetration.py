@@ -28,6 +28,7 @@ import torch
 import trimesh
 from jaxtyping import Float, Int
 
+from c2g_core.errors import UserInputError
 from c2g_core.geometry.distance import signed_distance
 from c2g_core.metrics.arrays import MeshLike, as_float64, as_int64, mesh_arrays, mesh_key
 
@@ -75,6 +76,15 @@ class PenetrationResult(NamedTuple):
     """Largest depth of a hand vertex inside the object, cm (0 if none is inside)."""
 
 
+MAX_VOXELS_PER_AXIS = 1000
+"""Largest object extent the penetration metric voxelises, in voxels (5 m at the peer's 0.5 cm): a grid for a
+hand-held object, never gigabytes for a file in the wrong units."""
+
+
+class ObjectTooLargeError(UserInputError):
+    """An object too large for the metrics' grids (most likely a file in other units)."""
+
+
 def voxelize_object(obj: MeshLike | ObjectVoxels, pitch: float = 0.005) -> ObjectVoxels:
     """Voxelise an object with trimesh, cached in memory per mesh and pitch.
 
@@ -91,6 +101,12 @@ def voxelize_object(obj: MeshLike | ObjectVoxels, pitch: float = 0.005) -> Objec
             return obj
         obj = (obj.vertices, obj.faces)
     vertices, faces = mesh_arrays(obj)
+    cells = float(np.max(np.ptp(vertices, axis=0))) / pitch if len(vertices) else 0.0
+    if not np.isfinite(cells) or cells > MAX_VOXELS_PER_AXIS:
+        raise ObjectTooLargeError(
+            f"the object is {cells * pitch:.4g} m across, {cells:.0f} voxels of {pitch * 100:g} cm: the penetration "
+            f"metric voxelises at most {MAX_VOXELS_PER_AXIS} per axis ({MAX_VOXELS_PER_AXIS * pitch:g} m); check the "
+            "object's units (--units)")  # fmt: skip
     key = mesh_key(vertices, faces, f"vox:{pitch!r}")
     with _voxel_lock:
         hit = _voxel_cache.get(key)

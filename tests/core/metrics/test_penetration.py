@@ -130,3 +130,14 @@ def test_faster_than_trimesh_reference(mug, mug_hands, hand):
         trimesh.Trimesh(mug_hands[k], faces, process=False).contains(pts)
     slow = time.perf_counter() - t0
     assert fast < slow / 2, (fast, slow)  # measured ~10x on 2 cores; loose against machine load
+
+
+def test_an_object_in_the_wrong_units_is_refused_before_any_grid_is_allocated() -> None:
+    from c2g_core.errors import UserInputError
+    from c2g_core.metrics.penetration import ObjectTooLargeError
+
+    big_v, big_f = box((100.0, 100.0, 100.0), (0.0, 0.0, 0.0))  # a 10 cm cube read from a file in millimetres
+    hand_v, hand_f = box((0.02, 0.02, 0.02), (0.0, 0.0, 0.0))
+    with pytest.raises(ObjectTooLargeError, match="100 m across.*--units") as err:
+        measure_penetration((big_v, big_f), hand_v[None], hand_f)
+    assert isinstance(err.value, UserInputError)
