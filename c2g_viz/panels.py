@@ -67,19 +67,23 @@ class ControlPanel:
         return MODES[str(self.gui_mode.value)]
 
 
-def _empty_plot(gui: viser.GuiApi, title: str, names: tuple[str, ...], strokes: tuple[str, ...], log: bool):
+PLOT_SCALES = {"x": viser.uplot.Scale(time=False, auto=True), "y": viser.uplot.Scale(auto=True)}
+"""Both plots: the x axis counts iterations (uPlot would read it as Unix time otherwise), the y axis is linear."""
+
+
+def _empty_plot(gui: viser.GuiApi, title: str, names: tuple[str, ...], strokes: tuple[str, ...], y_label: str):
     x = np.array([0.0, 1.0])
     series = (viser.uplot.Series(label="iteration"),) + tuple(
         viser.uplot.Series(label=n, stroke=s, width=1.5) for n, s in zip(names, strokes)
     )
-    scales = {"y": viser.uplot.Scale(distr=3)} if log else None
+    axes = (viser.uplot.Axis(label="iteration"), viser.uplot.Axis(label=y_label))
     return gui.add_uplot(data=(x,) + tuple(np.zeros(2) for _ in names), series=series, title=title,
-                         scales=scales, aspect=1.6)  # fmt: skip
+                         scales=PLOT_SCALES, axes=axes, aspect=1.6)  # fmt: skip
 
 
 def make_loss_plot(gui: viser.GuiApi, names: tuple[str, ...]) -> viser.GuiUplotHandle:
-    """The 'Loss terms' plot for these loss names (log scale)."""
-    return _empty_plot(gui, "Loss terms", names, _LOSS_STROKES, log=True)
+    """The 'Loss terms' plot for these loss names: log10 of each term, so the ticks read as plain numbers."""
+    return _empty_plot(gui, "Loss terms", names, _LOSS_STROKES, y_label="log10 loss")
 
 
 def make_control_panel(gui: viser.GuiApi, d: PanelDefaults) -> ControlPanel:
@@ -114,7 +118,7 @@ def make_control_panel(gui: viser.GuiApi, d: PanelDefaults) -> ControlPanel:
                                          hint="Red: penetrating · orange: being optimised · grey: frozen")  # fmt: skip
         gui_parts_text = gui.add_markdown("*Run refinement to see which parts PAP selects.*")
         gui_loss_plot = make_loss_plot(gui, ("total",))
-        gui_part_plot = _empty_plot(gui, "Penetrating vertices per part", PART_NAMES, _PART_STROKES, log=False)
+        gui_part_plot = _empty_plot(gui, "Penetrating vertices per part", PART_NAMES, _PART_STROKES, y_label="vertices")
     with gui.add_folder("Check"):
         gui_check = gui.add_button("Check grasp", icon=viser.Icon.HAND_GRAB,
                                    hint="Penetration, contact and the paper's pybullet simulation of the shown hand")

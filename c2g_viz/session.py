@@ -366,7 +366,7 @@ class ClientSession(GraspActions):
             self.panel.gui_loss_plot.order = order
             self._loss_names = names
         self.panel.gui_loss_plot.data = (x,) + tuple(
-            rep(np.maximum(np.abs(np.asarray(v, np.float64)), 1e-8)) for v in view.losses.values()
+            rep(np.log10(np.maximum(np.abs(np.asarray(v, np.float64)), 1e-8))) for v in view.losses.values()
         )
         self.panel.gui_part_plot.data = (x,) + tuple(rep(view.part_counts[:, p].astype(np.float64))
                                                      for p in range(view.part_counts.shape[1]))  # fmt: skip

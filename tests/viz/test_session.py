@@ -139,6 +139,11 @@ def test_refinement_iteration_and_highlight(session) -> None:
     assert "Iteration 0 / 4" in session.panel.gui_parts_text.content
     session.panel.gui_highlight.value = False
     assert len(set(session.nodes.refined_hand.colors)) == 1
+    for plot in (session.panel.gui_loss_plot, session.panel.gui_part_plot):  # x in iterations, not Unix time
+        assert plot.scales["x"]["time"] is False and plot.axes[0]["label"] == "iteration"
+        np.testing.assert_array_equal(plot.data[0], np.arange(5))
+    total = np.log10(np.maximum(np.abs(view.losses["total"]), 1e-8))  # the loss plot shows log10, plain numbers
+    np.testing.assert_allclose(session.panel.gui_loss_plot.data[1 + list(view.losses).index("total")], total)
     np.testing.assert_allclose(view.vertices[0], session.frame.vertices, atol=1e-5)  # starts at GraspNet's hand
     # moving the latent slider invalidates the trajectory
     session.panel.gui_alpha.value = 0.5
