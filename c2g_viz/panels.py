@@ -37,6 +37,7 @@ class ControlPanel:
     gui_bundled: viser.GuiDropdownHandle
     gui_upload: viser.GuiUploadButtonHandle
     gui_object_info: viser.GuiMarkdownHandle
+    gui_reset_view: viser.GuiButtonHandle
     gui_sample_a: viser.GuiButtonHandle
     gui_sample_b: viser.GuiButtonHandle
     gui_seed_a: viser.GuiNumberHandle
@@ -94,6 +95,8 @@ def make_control_panel(gui: viser.GuiApi, d: PanelDefaults) -> ControlPanel:
         gui_upload = gui.add_upload_button("Load object", icon=viser.Icon.UPLOAD, mime_type=",".join(UPLOAD_TYPES),
                                            hint="A mesh from your disk: " + " ".join(UPLOAD_TYPES))  # fmt: skip
         gui_object_info = gui.add_markdown("")
+        gui_reset_view = gui.add_button("Reset view", icon=viser.Icon.FOCUS_CENTERED,
+                                        hint="Look at the object again (it fills half the view's height)")
     with gui.add_folder("Contact latent"):
         gui_sample_a = gui.add_button("Sample A", hint="New z_A ~ N(0, I) with a fresh seed")
         gui_seed_a = gui.add_number("Seed A", initial_value=d.seed_a, step=1)
@@ -118,7 +121,8 @@ def make_control_panel(gui: viser.GuiApi, d: PanelDefaults) -> ControlPanel:
                                          hint="Red: penetrating · orange: being optimised · grey: frozen")  # fmt: skip
         gui_parts_text = gui.add_markdown("*Run refinement to see which parts PAP selects.*")
         gui_loss_plot = make_loss_plot(gui, ("total",))
-        gui_part_plot = _empty_plot(gui, "Penetrating vertices per part", PART_NAMES, _PART_STROKES, y_label="vertices")
+        gui_part_plot = _empty_plot(gui, "Penetrating vertices per part", PART_NAMES, _PART_STROKES,
+                                    y_label="vertices")
     with gui.add_folder("Check"):
         gui_check = gui.add_button("Check grasp", icon=viser.Icon.HAND_GRAB,
                                    hint="Penetration, contact and the paper's pybullet simulation of the shown hand")

@@ -41,6 +41,18 @@ log = logging.getLogger(__name__)
 
 """Refinement parameter blocks, in the order of ``RefineTrajectory.active_blocks``."""
 ALPHA_STOPS = 100  # the "A → B" slider has step 1 / ALPHA_STOPS
+VIEW_DIRECTION = np.array([0.9, -1.3, 0.8])
+"""Direction from the object to the camera on load and on "Reset view" (object frame, +z up)."""
+DEFAULT_FOV_RAD = 1.3
+"""Vertical field of view assumed when the client has not reported its own."""
+OBJECT_VIEW_SHARE = 0.5
+"""Share of the view's height the object fills on load and on "Reset view"."""
+
+
+def camera_distance(extents_m: np.ndarray, fov_rad: float, share: float = OBJECT_VIEW_SHARE) -> float:
+    """Distance from the object's centre at which its bounding sphere spans ``share`` of a view of ``fov_rad``."""
+    radius = 0.5 * float(np.linalg.norm(extents_m))
+    return radius / (share * np.tan(0.5 * fov_rad))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -172,16 +184,20 @@ class ClientSession(GraspActions):
         p.gui_export_gif.on_click(lambda _: self._button_task(p.gui_export_gif, self.export_gif))
         p.gui_export_grasp.on_click(lambda _: self._button_task(p.gui_export_grasp, self.export_grasp))
         p.gui_check.on_click(lambda _: self._button_task(p.gui_check, self.check_grasp))
+        p.gui_reset_view.on_click(lambda _: self._fit_camera())
 
     # ------------------------------------------------------------------ object
     def _fit_camera(self) -> None:
-        r = float(np.linalg.norm(np.asarray(self.obj.extents))) * 0.5 + 0.1  # object plus a hand's reach
-        eye = np.array([0.9, -1.3, 0.8]) / np.linalg.norm([0.9, -1.3, 0.8]) * r * 2.4
+        """Look at the object from the front-right, above, so that it fills about half of the view's height."""
         cam = self.client.camera if self.client is not None else getattr(self.target, "initial_camera", None)
-        if cam is not None:
-            cam.up_direction = (0.0, 0.0, 1.0)
-            cam.position = tuple(eye)
-            cam.look_at = (0.0, 0.0, 0.0)
+        if cam is None:
+            return
+        fov = float(getattr(cam, "fov", 0.0) or DEFAULT_FOV_RAD)  # vertical field of view, radians
+        distance = camera_distance(np.asarray(self.obj.extents), fov)
+        eye = VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION) * distance
+        cam.up_direction = (0.0, 0.0, 1.0)
+        cam.position = tuple(float(v) for v in eye)
+        cam.look_at = (0.0, 0.0, 0.0)
 
     def _show_object_info(self) -> None:
         e = np.asarray(self.obj.extents) * 100

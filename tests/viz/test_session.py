@@ -231,3 +231,20 @@ def test_check_grasp_measures_the_shown_hand_and_goes_stale_when_it_changes(sess
     assert session.panel.gui_check_text.content == CHECK_HINT
     session.panel.gui_iteration.value = 2  # back to the checked hand: its check shows again
     assert refined in session.panel.gui_check_text.content
+
+
+def test_the_camera_frames_the_object_at_half_the_view_height(session) -> None:
+    """On load and on "Reset view" the object's bounding sphere spans half the view's height (any object size)."""
+    from c2g_viz.session import camera_distance
+
+    for extents in (np.array([0.1, 0.1, 0.1]), np.array([0.02, 0.03, 0.2])):
+        fov = 1.3
+        d = camera_distance(extents, fov)
+        visible = 2 * d * np.tan(fov / 2)
+        assert np.linalg.norm(extents) / visible == pytest.approx(0.5)
+    cam = session.target.initial_camera
+    cam.position = (5.0, 5.0, 5.0)
+    session.panel.gui_reset_view.value = True  # fires the button's callback here
+    want = camera_distance(np.asarray(session.obj.extents), float(getattr(cam, "fov", 0.0) or 1.3))
+    assert np.linalg.norm(np.asarray(cam.position)) == pytest.approx(want, rel=1e-4)
+    assert tuple(cam.look_at) == pytest.approx((0.0, 0.0, 0.0))
