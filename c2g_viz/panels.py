@@ -9,7 +9,7 @@ import viser
 import viser.uplot
 
 from c2g_core.hand.topology import PART_NAMES
-from c2g_viz.uploads import UPLOAD_TYPES
+from c2g_viz.uploads import UPLOAD_TYPES, UPLOAD_UNITS
 
 MODES: dict[str, str] = {"PAP": "pap", "global": "global", "none": "none"}
 """'Mode' dropdown label -> refinement mode of ``GraspEngine.refine``."""
@@ -36,6 +36,7 @@ class ControlPanel:
 
     gui_bundled: viser.GuiDropdownHandle
     gui_upload: viser.GuiUploadButtonHandle
+    gui_upload_units: viser.GuiDropdownHandle
     gui_object_info: viser.GuiMarkdownHandle
     gui_reset_view: viser.GuiButtonHandle
     gui_sample_a: viser.GuiButtonHandle
@@ -94,6 +95,9 @@ def make_control_panel(gui: viser.GuiApi, d: PanelDefaults) -> ControlPanel:
         gui_bundled = gui.add_dropdown("Bundled object", options=options, initial_value=d.object_name)
         gui_upload = gui.add_upload_button("Load object", icon=viser.Icon.UPLOAD, mime_type=",".join(UPLOAD_TYPES),
                                            hint="A mesh from your disk: " + " ".join(UPLOAD_TYPES))  # fmt: skip
+        gui_upload_units = gui.add_dropdown("Units", options=UPLOAD_UNITS, initial_value="auto",
+                                            hint="Units of the next loaded file (auto: metres, refusing sizes outside "
+                                                 "1 cm … 1 m with the units that fit)")  # fmt: skip
         gui_object_info = gui.add_markdown("")
         gui_reset_view = gui.add_button("Reset view", icon=viser.Icon.FOCUS_CENTERED,
                                         hint="Look at the object again (it fills half the view's height)")

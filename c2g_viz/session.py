@@ -235,7 +235,8 @@ class ClientSession(GraspActions):
         f = self.panel.gui_upload.value
         try:
             obj, warns = load_uploaded_object(f.name, f.content, max_bytes=self.cfg.max_upload_bytes,
-                                              num_points=len(self.obj.points))  # fmt: skip
+                                              num_points=len(self.obj.points),
+                                              units=str(self.panel.gui_upload_units.value))  # fmt: skip
         except UploadError as err:
             self.notify("Upload refused", str(err), error=True, auto_close=10.0)
             return

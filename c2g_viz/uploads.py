@@ -10,6 +10,7 @@ import warnings
 from pathlib import Path
 
 from c2g_core.geometry import ObjectLoadError, ObjectMesh, load_object
+from c2g_core.geometry.objects import require_hand_scale
 
 UPLOAD_TYPES = (".obj", ".ply", ".stl", ".glb")
 
@@ -44,8 +45,12 @@ def _sniff(ext: str, content: bytes) -> bool:
     return False
 
 
+UPLOAD_UNITS = ("auto", "m", "cm", "mm")
+"""Choices of the "Units" of "Load object": auto reads metres and refuses sizes outside 1 cm … 1 m with a hint."""
+
+
 def load_uploaded_object(
-    filename: str, content: bytes, *, max_bytes: int, num_points: int
+    filename: str, content: bytes, *, max_bytes: int, num_points: int, units: str = "auto"
 ) -> tuple[ObjectMesh, list[str]]:
     """Validate an upload and load it as an object.
 
@@ -73,7 +78,9 @@ def load_uploaded_object(
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                obj = load_object(path, num_points=num_points)
+                obj = load_object(path, units="m" if units == "auto" else units, num_points=num_points)  # type: ignore[arg-type]
+                if units == "auto":
+                    require_hand_scale(obj, safe_display_name(filename) + ext, how="choose Units {} and load it again")
             except ObjectLoadError as err:
                 raise UploadError(str(err).replace(str(path), safe_display_name(filename) + ext)) from err
     obj = dataclasses.replace(obj, name=safe_display_name(filename), source_path=None)

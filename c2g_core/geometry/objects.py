@@ -174,7 +174,7 @@ class ObjectScaleError(ObjectLoadError):
     """An object far too large or too small for a hand: most likely a file in other units."""
 
 
-def require_hand_scale(obj: ObjectMesh, source: str) -> None:
+def require_hand_scale(obj: ObjectMesh, source: str, how: str = "pass --units {}") -> None:
     """Refuse an object whose largest extent is over 1 m or under 1 cm, naming the units that would fit.
 
     The command line calls this when the user did not give ``--units``, so a file in millimetres ends in one line
@@ -186,12 +186,13 @@ def require_hand_scale(obj: ObjectMesh, source: str) -> None:
     largest = float(np.max(obj.extents))
     if _SMALL_EXTENT_M <= largest <= _LARGE_EXTENT_M:
         return
-    fits = [u for u, s in _UNITS.items() if _SMALL_EXTENT_M <= largest * s <= _LARGE_EXTENT_M]
+    fits = sorted((u for u, s in _UNITS.items() if _SMALL_EXTENT_M <= largest * s <= _LARGE_EXTENT_M),
+                  key=lambda u: abs(np.log(largest * _UNITS[u] / 0.1)))  # nearest to a 10 cm object first
     names = {"mm": "millimetres", "cm": "centimetres", "m": "metres"}
-    hint = (f"looks like {names[fits[0]]}: pass --units {fits[0]}" if fits
+    hint = (f"looks like {names[fits[0]]}: {how.format(fits[0])}" if fits
             else "no unit of m, cm or mm gives a hand-sized object: check the file")  # fmt: skip
-    raise ObjectScaleError(f"{source}: largest extent {largest:.4g} m read as metres; {hint} (or --units m to use it "
-                           "as it is)")  # fmt: skip
+    raise ObjectScaleError(f"{source}: largest extent {largest:.4g} m read as metres; {hint} (or {how.format('m')} to "
+                           "use it as it is)")  # fmt: skip
 
 
 def _check_size(name: str, extents_m: np.ndarray) -> None:

@@ -248,3 +248,13 @@ def test_the_camera_frames_the_object_at_half_the_view_height(session) -> None:
     want = camera_distance(np.asarray(session.obj.extents), float(getattr(cam, "fov", 0.0) or 1.3))
     assert np.linalg.norm(np.asarray(cam.position)) == pytest.approx(want, rel=1e-4)
     assert tuple(cam.look_at) == pytest.approx((0.0, 0.0, 0.0))
+
+
+def test_an_upload_in_millimetres_asks_for_its_units_and_loads_with_them(session) -> None:
+    buf = io.BytesIO()
+    trimesh.creation.icosphere(subdivisions=2, radius=40.0).export(buf, file_type="stl")  # a 8 cm ball in mm
+    with pytest.raises(UploadError, match="looks like millimetres: choose Units mm"):
+        load_uploaded_object("ball.stl", buf.getvalue(), max_bytes=10**7, num_points=256)
+    obj, _ = load_uploaded_object("ball.stl", buf.getvalue(), max_bytes=10**7, num_points=256, units="mm")
+    assert np.max(obj.extents) == pytest.approx(0.08, rel=0.02)
+    assert "auto" in session.panel.gui_upload_units.options and session.panel.gui_upload_units.value == "auto"
