@@ -85,6 +85,21 @@ class ObjectTooLargeError(UserInputError):
     """An object too large for the metrics' grids (most likely a file in other units)."""
 
 
+def require_voxel_budget(vertices: Float[np.ndarray, "num_obj_verts 3"], pitch: float = 0.005) -> None:
+    """Refuse an object whose voxel grid would exceed :data:`MAX_VOXELS_PER_AXIS` per axis (before any work).
+
+    Raises:
+        ObjectTooLargeError: With the object's size and a units hint.
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    cells = float(np.max(np.ptp(v, axis=0))) / pitch if len(v) else 0.0
+    if not np.isfinite(cells) or cells > MAX_VOXELS_PER_AXIS:
+        raise ObjectTooLargeError(
+            f"the object is {cells * pitch:.4g} m across, {cells:.0f} voxels of {pitch * 100:g} cm: the penetration "
+            f"metric voxelises at most {MAX_VOXELS_PER_AXIS} per axis ({MAX_VOXELS_PER_AXIS * pitch:g} m); check the "
+            "object's units (--units)")  # fmt: skip
+
+
 def voxelize_object(obj: MeshLike | ObjectVoxels, pitch: float = 0.005) -> ObjectVoxels:
     """Voxelise an object with trimesh, cached in memory per mesh and pitch.
 
@@ -101,12 +116,7 @@ def voxelize_object(obj: MeshLike | ObjectVoxels, pitch: float = 0.005) -> Objec
             return obj
         obj = (obj.vertices, obj.faces)
     vertices, faces = mesh_arrays(obj)
-    cells = float(np.max(np.ptp(vertices, axis=0))) / pitch if len(vertices) else 0.0
-    if not np.isfinite(cells) or cells > MAX_VOXELS_PER_AXIS:
-        raise ObjectTooLargeError(
-            f"the object is {cells * pitch:.4g} m across, {cells:.0f} voxels of {pitch * 100:g} cm: the penetration "
-            f"metric voxelises at most {MAX_VOXELS_PER_AXIS} per axis ({MAX_VOXELS_PER_AXIS * pitch:g} m); check the "
-            "object's units (--units)")  # fmt: skip
+    require_voxel_budget(vertices, pitch)
     key = mesh_key(vertices, faces, f"vox:{pitch!r}")
     with _voxel_lock:
         hit = _voxel_cache.get(key)

@@ -17,6 +17,7 @@ from tqdm import tqdm
 from c2g_core.atomic import write_atomic
 from c2g_core.errors import ArgumentError
 from c2g_core.geometry.objects import load_object, require_hand_scale
+from c2g_core.metrics.penetration import require_voxel_budget
 from c2g_core.pipeline import EngineConfig, SamplingConfig, load_engine
 from c2g_core.structs import GraspResult
 
@@ -129,6 +130,8 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
     obj = load_object(cfg.object, units=cfg.units or "m", num_points=cfg.engine.num_points, seed=sampling.seed)
     if cfg.units is None:
         require_hand_scale(obj, cfg.object)
+    if cfg.metrics or cfg.simulate:
+        require_voxel_budget(obj.vertices)  # the metrics would refuse it after the generation
     engine = load_engine(cfg.engine)
     hand = engine.hand
     t_load = time.perf_counter() - t0
