@@ -30,7 +30,14 @@ class ArgumentError(UserInputError):
 
 @contextlib.contextmanager
 def user_errors_as_one_line(program: str) -> Iterator[None]:
-    """Print a :class:`UserInputError` raised inside as ``PROGRAM: error: MESSAGE`` and exit with status 2."""
+    """Print a :class:`UserInputError` raised inside as ``PROGRAM: error: MESSAGE`` and exit with status 2, and
+    warnings as ``PROGRAM: warning: MESSAGE`` (no source line)."""
+    import warnings  # noqa: PLC0415
+
+    def one_line(message, category, filename, lineno, line=None) -> str:  # noqa: ANN001 (warnings' signature)
+        return f"{program}: warning: {' '.join(str(message).split())}\n"
+
+    previous, warnings.formatwarning = warnings.formatwarning, one_line
     try:
         yield
     except UserInputError as err:
@@ -39,3 +46,5 @@ def user_errors_as_one_line(program: str) -> Iterator[None]:
         message = " ".join(str(err).split())  # one line
         print(f"{program}: error: {message}", file=sys.stderr)
         raise SystemExit(2) from None
+    finally:
+        warnings.formatwarning = previous

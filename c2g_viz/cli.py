@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
+import warnings
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -65,9 +66,12 @@ def _load_engine(cfg: VizConfig):
 
 def _load_object(cfg: VizConfig):
     from c2g_core.geometry import load_object  # noqa: PLC0415
-    from c2g_core.geometry.objects import require_hand_scale  # noqa: PLC0415
+    from c2g_core.geometry.objects import ObjectScaleWarning, require_hand_scale  # noqa: PLC0415
 
-    obj = load_object(cfg.object, units=cfg.units or "m", num_points=cfg.engine.num_points)
+    with warnings.catch_warnings():
+        if cfg.units is None:  # the size check below says what to do
+            warnings.simplefilter("ignore", ObjectScaleWarning)
+        obj = load_object(cfg.object, units=cfg.units or "m", num_points=cfg.engine.num_points)
     if cfg.units is None:
         require_hand_scale(obj, cfg.object)
     return obj

@@ -200,7 +200,8 @@ def _check_size(name: str, extents_m: np.ndarray) -> None:
     if largest > _LARGE_EXTENT_M:
         warnings.warn(
             f"{name}: largest extent is {largest:.3g} m after scaling, too large for a hand. "
-            "If the file is in millimetres or centimetres, pass units='mm' or units='cm'.",
+            "If the file is in millimetres or centimetres, give its units (--units mm on the command line, "
+            "units='mm' in Python).",
             ObjectScaleWarning,
             stacklevel=3,
         )

@@ -265,5 +265,5 @@ def repair_mesh(mesh: trimesh.Trimesh, name: str = "mesh", max_hole_edges: int =
         out = _orient_outward(clean_mesh(out.convex_hull))
         steps.append("convex hull")
     if steps:
-        logger.info("%s: repaired mesh (%s)", name, ", ".join(steps))
+        logger.debug("%s: repaired mesh (%s)", name, ", ".join(steps))  # the load warning says it to the user
     return RepairResult(mesh=out, watertight=bool(out.is_watertight), repaired=bool(steps), steps=tuple(steps))

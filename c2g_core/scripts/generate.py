@@ -6,6 +6,7 @@ import dataclasses
 import json
 import logging
 import time
+import warnings
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -16,7 +17,7 @@ from tqdm import tqdm
 
 from c2g_core.atomic import write_atomic
 from c2g_core.errors import ArgumentError
-from c2g_core.geometry.objects import load_object, require_hand_scale
+from c2g_core.geometry.objects import ObjectScaleWarning, load_object, require_hand_scale
 from c2g_core.metrics.penetration import require_voxel_budget
 from c2g_core.pipeline import EngineConfig, SamplingConfig, load_engine
 from c2g_core.structs import GraspResult
@@ -127,7 +128,10 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
     t0 = time.perf_counter()
     check_arguments(cfg)
     sampling, refine = cfg.sampling, cfg.sampling.refine
-    obj = load_object(cfg.object, units=cfg.units or "m", num_points=cfg.engine.num_points, seed=sampling.seed)
+    with warnings.catch_warnings():
+        if cfg.units is None:  # the size check below says what to do
+            warnings.simplefilter("ignore", ObjectScaleWarning)
+        obj = load_object(cfg.object, units=cfg.units or "m", num_points=cfg.engine.num_points, seed=sampling.seed)
     if cfg.units is None:
         require_hand_scale(obj, cfg.object)
     if cfg.metrics or cfg.simulate:
