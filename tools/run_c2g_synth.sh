@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=.venv/bin/python
-SYNTH="$PY -m c2g_core.scripts.data synth default"
+SYNTH="$PY -m c2g_core.scripts.data synth default --out assets/data/grasps"
 
 # Pass 1 (seed 0): test and val first (their GT grasps are what the model card and `c2g eval` measure against).
 $SYNTH --split test  --shard all/4  --grasps-per-object 20 --max-rounds 6

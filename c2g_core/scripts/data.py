@@ -2,14 +2,14 @@
 
 Examples::
 
-    c2g data synth default --split test --shard all/1 --grasps-per-object 20
-    c2g data synth default --split train --shard all/53 --workers 2      # resumable: rerun the same command
+    c2g data synth default --split test --shard all/1 --grasps-per-object 20 --out assets/data/grasps
+    c2g data synth default --split train --shard all/53 --out assets/data/grasps   # resumable: rerun it
     c2g data synth smoke --split test --limit-objects 1 --out /tmp/grasps
     c2g data export --split test --limit 5 --out /tmp/export
     c2g data catalog --out assets/data/objects.json
     c2g data stats                                                        # what the dataset card reports
     c2g data verify assets/data/grasps/val/shard_000_of_001_seed1.npz      # regenerate a shard, compare bytes
-    c2g data rejudge --splits test val                                   # robust hold rates into the shards
+    c2g data rejudge --splits test val --root assets/data/grasps        # robust hold rates into the shards
 """
 
 from __future__ import annotations
@@ -126,8 +126,9 @@ class RejudgeCommand:
     """Splits to re-judge, in this order."""
     shards: tuple[Path, ...] = ()
     """Re-judge only these shard files (instead of every shard of `splits`)."""
-    root: Path = Path("assets/data/grasps")
-    """Root of the grasp shards."""
+    root: Path | None = None
+    """Root of the grasp shards whose splits are re-judged in place (required unless --shards names the files; the
+    shipped dataset's root is assets/data/grasps)."""
     runs: int = 8
     """Perturbed simulations per grasp and gravity direction."""
     seed: int = 0
@@ -251,9 +252,13 @@ def verify(cfg: VerifyCommand) -> None:
 def rejudge(cfg: RejudgeCommand) -> None:
     """Re-judge the chosen shards in place."""
     from c2g_core.data import store as gs  # noqa: PLC0415
+    from c2g_core.errors import ArgumentError  # noqa: PLC0415
     from c2g_core.synth.rejudge import RejudgeConfig, rejudge_shard  # noqa: PLC0415
 
     rc = RejudgeConfig(runs=cfg.runs, seed=cfg.seed, min_hold_rate=cfg.min_hold_rate, workers=cfg.workers)
+    if not cfg.shards and cfg.root is None:
+        raise ArgumentError("give --root (e.g. assets/data/grasps) or --shards: c2g data rejudge rewrites shards in "
+                            "place")  # fmt: skip
     paths = list(cfg.shards) or [p for split in cfg.splits for p in gs.list_shards(cfg.root, split)]
     for path in paths:
         if not path.is_file():

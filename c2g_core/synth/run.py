@@ -32,6 +32,7 @@ from tqdm import tqdm
 
 from c2g_core.atomic import write_text_atomic
 from c2g_core.data import store as gs
+from c2g_core.errors import ArgumentError
 from c2g_core.hand.mano import default_hand
 from c2g_core.objects.catalog import DEFAULT_CATALOG_PATH, read_catalog
 from c2g_core.objects.recipes import ObjectRecipe, build_recipe_mesh
@@ -72,8 +73,9 @@ class SynthConfig:
     """Use only these object ids of the split (before sharding); empty for all."""
     skip_object_ids: tuple[str, ...] = ()
     """Leave these object ids out of their shards (after sharding, so every other object keeps its shard)."""
-    out: Path = Path("assets/data/grasps")
-    """Output root; shards go to `<out>/<split>/shard_<i>_of_<n>.npz`."""
+    out: Path | None = None
+    """Output root (required: the shipped dataset is assets/data/grasps); shards go to
+    `<out>/<split>/shard_<i>_of_<n>.npz`."""
     work_dir: Path | None = None
     """Folder of per-object checkpoints; `<out>/.partial` when None."""
     catalog: Path = DEFAULT_CATALOG_PATH
@@ -276,6 +278,9 @@ def _check_partial_config(pdir: Path, cfg: SynthConfig) -> None:
 
 def run_synth(cfg: SynthConfig) -> list[Path]:
     """Make (or finish) the configured shards; returns the shard paths that exist afterwards."""
+    if cfg.out is None:
+        raise ArgumentError("--out is required (the shipped dataset's root is assets/data/grasps; a run writes "
+                            "there only when named)")  # fmt: skip
     indices, count = parse_shard(cfg.shard)
     recipes = split_objects(cfg)
     skip = set(cfg.skip_object_ids)

@@ -103,3 +103,41 @@ def test_an_earlier_output_is_replaced_not_mixed(tmp_path) -> None:
     assert sorted(p.name for p in removed) == sorted(["grasps.npz", "grasp_000.ply", "grasp_001.ply", "scene.glb",
                                                       "summary.json", "object.obj"])  # fmt: skip
     assert [p.name for p in out.iterdir()] == ["notes.txt"]
+
+
+@pytest.mark.parametrize("args", [["data", "catalog"], ["data", "synth", "smoke", "--split", "test"],
+                                  ["data", "rejudge", "--splits", "test"]])  # fmt: skip
+def test_commands_that_write_into_assets_need_an_explicit_destination(args) -> None:
+    proc = _run([sys.executable, "-m", "c2g_core.scripts.main", *args])
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr[-2000:]
+    assert "--out" in proc.stderr or "--root" in proc.stderr
+
+
+def test_a_hand_the_weights_were_not_trained_for_is_refused(tmp_path) -> None:
+    from c2g_core.hand.mano import DEFAULT_HAND_PATH, read_mano_dict, write_mano_npz
+
+    data = read_mano_dict(DEFAULT_HAND_PATH)
+    data["v_template"] = data["v_template"] * 1.05
+    other = write_mano_npz(data, tmp_path / "other_hand.npz")
+    _one_line(_run([*GENERATE, "--hand", str(other), "--out", str(tmp_path / "o")]), "was trained for the hand with",
+              "the given hand has")  # fmt: skip
+
+
+def test_a_rerun_into_the_same_folder_leaves_no_stale_grasp_and_one_nan_warning(tmp_path) -> None:
+    """2 grasps, then 1 grasp of a mug with NaN vertices into the same folder: one PLY left, one warning line."""
+    from c2g_core.geometry import load_object
+
+    mug = load_object("mug")
+    v = mug.vertices.copy()
+    v[:3] = np.nan
+    nan_mug = tmp_path / "nan_mug.obj"
+    trimesh.Trimesh(v, mug.faces, process=False).export(nan_mug)
+    out = tmp_path / "o"
+    fast = ["--refine.steps", "2", "--no-metrics"]
+    assert _run([*GENERATE, *fast, "--num-grasps", "2", "--out", str(out)]).returncode == 0
+    assert sorted(p.name for p in out.glob("grasp_*.ply")) == ["grasp_000.ply", "grasp_001.ply"]
+    proc = _run([*GENERATE, *fast, "--num-grasps", "1", "--object", str(nan_mug), "--out", str(out)])
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert sorted(p.name for p in out.glob("grasp_*.ply")) == ["grasp_000.ply"]
+    warned = [ln for ln in proc.stderr.splitlines() if "NaN" in ln]
+    assert len(warned) == 1 and warned[0].startswith("c2g generate: warning:") and "dropped 3 vertices" in warned[0]
