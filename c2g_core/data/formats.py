@@ -15,13 +15,14 @@ import numpy as np
 from jaxtyping import Float
 
 from c2g_core.atomic import atomic_open
+from c2g_core.errors import UserInputError
 
 
-class DatasetFormatError(ValueError):
+class DatasetFormatError(UserInputError):
     """A dataset file is malformed, partial or inconsistent; the message names the file."""
 
 
-class DatasetNotFoundError(FileNotFoundError):
+class DatasetNotFoundError(UserInputError, FileNotFoundError):
     """A dataset folder or split does not exist or holds no data; the message names the path."""
 
 
