@@ -18,7 +18,7 @@ import json
 from pathlib import Path
 
 from c2g_core.evaluation import EvalConfig, run_eval
-from c2g_core.pipeline import GraspEngine
+from c2g_core.pipeline import EngineConfig, GraspEngine
 from c2g_core.refine import RefineConfig, refine_preset
 
 # Each variant pins its learning rate, so the table does not move when the default does (it was 2e-4, the paper's,

@@ -27,6 +27,7 @@ from c2g_core.evaluation import EvalConfig, resolve_objects
 from c2g_core.hand import default_hand
 from c2g_core.losses.grip import grip_loss
 from c2g_core.metrics.success import MAX_SD_CM, MAX_VOL_CM3
+from c2g_core.pipeline import EngineConfig
 from c2g_core.refine.ranking import GraspScores, rank_grasps
 
 

@@ -82,13 +82,12 @@ class GraspChecks:
         """The figures of grasp ``i`` as a JSON-ready dict (only what was measured)."""
         out: dict = {"vol_cm3": float(self.vol_cm3[i]), "depth_cm": float(self.depth_cm[i]),
                      "in_contact": bool(self.in_contact[i])}  # fmt: skip
-        if self.sd_cm is not None:
-            out |= {"sd_cm": float(self.sd_cm[i]), "success": bool(self.vol_cm3[i] < MAX_VOL_CM3
-                                                                   and self.sd_cm[i] < MAX_SD_CM)}  # fmt: skip
-        if self.hold_rate is not None and self.sd_median_cm is not None:
+        success, robust = self.success, self.success_robust
+        if self.sd_cm is not None and success is not None:
+            out |= {"sd_cm": float(self.sd_cm[i]), "success": bool(success[i])}
+        if self.hold_rate is not None and self.sd_median_cm is not None and robust is not None:
             out |= {"hold_rate": float(self.hold_rate[i]), "sd_median_cm": float(self.sd_median_cm[i]),
-                    "success_robust": bool(self.hold_rate[i] >= self.min_hold_rate
-                                           and self.vol_cm3[i] < MAX_VOL_CM3)}  # fmt: skip
+                    "success_robust": bool(robust[i])}  # fmt: skip
         return out
 
     def summary(self) -> dict:

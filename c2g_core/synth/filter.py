@@ -100,6 +100,46 @@ def palm_normals(global_orient: torch.Tensor, palmar_rest: torch.Tensor) -> np.n
     return (axis_angle_to_matrix(global_orient) @ palmar_rest[:, None].to(global_orient))[..., 0].numpy()
 
 
+def robust_hold_rates(
+    obj: tuple[np.ndarray, np.ndarray],
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    palm_dirs: np.ndarray,
+    perturb: metrics.PerturbConfig,
+    min_hold_rate: float,
+    palm_out: bool = True,
+    sim: metrics.SimConfig = DEFAULT_SIM,
+    variants: list[metrics.PreparedObject] | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The filter's two SD tests done robustly: gravity −z for every hand, then gravity along the palm normal
+    (pulling the object out of the palm) for the hands whose −z hold rate is at least ``min_hold_rate``.
+
+    Args:
+        obj: The object (vertices, faces), metres.
+        vertices: (B, V, 3) posed hands.
+        faces: Hand faces.
+        palm_dirs: (B, 3) posed palm normals.
+        perturb: The perturbation set.
+        min_hold_rate: −z hold rate a hand needs before its palm-out test runs.
+        palm_out: Run the palm-out test at all.
+        sim: Base simulation settings (gravity is set per test).
+        variants: The object's prepared decompositions, when the caller has them.
+
+    Returns:
+        ``(hold_rate, hold_rate_palm, sd_median_cm)``, each (B,); ``hold_rate_palm`` is NaN where not run.
+    """
+    variants = variants if variants is not None else metrics.prepare_variants(obj, sim, perturb)
+    down = dataclasses.replace(sim, gravity_dir=(0.0, 0.0, -1.0), strict=False)
+    rob = metrics.robust_displacements(obj, vertices, faces, down, perturb, variants=variants)
+    palm = np.full(len(vertices), np.nan)
+    if palm_out:
+        for g in np.nonzero(rob.hold_rate >= min_hold_rate)[0]:
+            out = dataclasses.replace(down, gravity_dir=tuple(float(v) for v in palm_dirs[g]))
+            palm[g] = metrics.robust_displacements(obj, vertices[g : g + 1], faces, out, perturb,
+                                                   variants=variants).hold_rate[0]  # fmt: skip
+    return rob.hold_rate, palm, rob.sd_median_cm
+
+
 def filter_grasps(
     mesh: trimesh.Trimesh,
     hand: HandModel,
@@ -154,26 +194,19 @@ def filter_grasps(
         down = dataclasses.replace(sim, gravity_dir=(0.0, 0.0, -1.0), strict=False)
         out = dataclasses.replace(down, gravity_dir=tuple(float(v) for v in palm_dirs[k]))
         res.sd_cm[k] = metrics.simulation_displacement(prepared, None, vertices[k], faces, down)
-        if cfg.robust_runs > 0:
+        robust = cfg.robust_runs > 0
+        if robust:
             if variants is None:
                 variants = metrics.prepare_variants(obj, sim, perturb)
-            rob = metrics.robust_displacements(obj, vertices[k : k + 1], faces, down, perturb, variants=variants)
-            res.hold_rate[k], res.sd_median_cm[k] = rob.hold_rate[0], rob.sd_median_cm[0]
-            if res.hold_rate[k] < cfg.min_hold_rate:
-                res.reason[k] = 5
-                continue
-        elif res.sd_cm[k] > cfg.max_sd_cm:
+            hold, palm, med = robust_hold_rates(obj, vertices[k : k + 1], faces, palm_dirs[k : k + 1], perturb,
+                                                cfg.min_hold_rate, cfg.palm_out_test, sim, variants)  # fmt: skip
+            res.hold_rate[k], res.hold_rate_palm[k], res.sd_median_cm[k] = hold[0], palm[0], med[0]
+        if (res.hold_rate[k] < cfg.min_hold_rate) if robust else (res.sd_cm[k] > cfg.max_sd_cm):
             res.reason[k] = 5
             continue
         if cfg.palm_out_test:
             res.sd_palm_cm[k] = metrics.simulation_displacement(prepared, None, vertices[k], faces, out)
-            if cfg.robust_runs > 0:
-                rob = metrics.robust_displacements(obj, vertices[k : k + 1], faces, out, perturb, variants=variants)
-                res.hold_rate_palm[k] = rob.hold_rate[0]
-                if res.hold_rate_palm[k] < cfg.min_hold_rate:
-                    res.reason[k] = 6
-                    continue
-            elif res.sd_palm_cm[k] > cfg.max_sd_cm:
+            if (res.hold_rate_palm[k] < cfg.min_hold_rate) if robust else (res.sd_palm_cm[k] > cfg.max_sd_cm):
                 res.reason[k] = 6
                 continue
         if cfg.axis_test:

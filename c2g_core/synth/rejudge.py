@@ -26,14 +26,13 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from c2g_core import metrics
 from c2g_core.data import store as gs
 from c2g_core.data.export import pose_hands
 from c2g_core.hand.mano import default_hand
-from c2g_core.metrics.robust import PerturbConfig, prepare_variants, robust_displacements
+from c2g_core.metrics.robust import PerturbConfig
 from c2g_core.objects.catalog import DEFAULT_CATALOG_PATH, read_catalog
 from c2g_core.objects.recipes import ObjectRecipe, build_recipe_mesh
-from c2g_core.synth.filter import palm_normals
+from c2g_core.synth.filter import palm_normals, robust_hold_rates
 from c2g_core.synth.optimise import hand_context
 
 logger = logging.getLogger(__name__)
@@ -89,17 +88,9 @@ def robust_columns(recipe: ObjectRecipe, cols: dict[str, np.ndarray], cfg: Rejud
     obj = (np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64))
     verts = pose_hands(hand, cols, np.arange(k)).numpy().astype(np.float64)
     faces = hand.faces.numpy()
-    perturb, sim = cfg.perturb(), metrics.SimConfig()
-    variants = prepare_variants(obj, sim, perturb)
-    down = robust_displacements(obj, verts, faces, dataclasses.replace(sim, gravity_dir=(0.0, 0.0, -1.0)), perturb,
-                                variants=variants)  # fmt: skip
-    out["hold_rate"][:] = down.hold_rate
-    out["sd_median_cm"][:] = down.sd_median_cm
     palm = palm_normals(torch.as_tensor(cols["global_orient"]), palmar)
-    for g in np.nonzero(down.hold_rate >= cfg.min_hold_rate)[0]:
-        sim_out = dataclasses.replace(sim, gravity_dir=tuple(float(v) for v in palm[g]))
-        res = robust_displacements(obj, verts[g : g + 1], faces, sim_out, perturb, variants=variants)
-        out["hold_rate_palm"][g] = res.hold_rate[0]
+    hold, hold_palm, median = robust_hold_rates(obj, verts, faces, palm, cfg.perturb(), cfg.min_hold_rate)
+    out["hold_rate"][:], out["hold_rate_palm"][:], out["sd_median_cm"][:] = hold, hold_palm, median
     return out
 
 
