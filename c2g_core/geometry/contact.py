@@ -13,6 +13,7 @@ import torch
 from jaxtyping import Bool, Float, Int
 from torch import Tensor
 
+from c2g_core.geometry.neighbour_list import NeighbourList
 from c2g_core.geometry.nn import DEFAULT_MAX_BLOCK, nearest_points
 
 NOISE_FLOOR = 0.05
@@ -65,6 +66,7 @@ def compute_contact_map(
     vert_ids: Int[Tensor, " num_selected"] | None = None,
     max_block: int = DEFAULT_MAX_BLOCK,
     cutoff_m: float | None = None,
+    search: NeighbourList | None = None,
 ) -> Float[Tensor, "batch num_points"]:
     """Compute the contact value of each object point from its nearest hand vertex.
 
@@ -76,11 +78,15 @@ def compute_contact_map(
         max_block: Memory bound of the nearest-neighbour search (see ``nearest_points``).
         cutoff_m: Points farther than this from the hand get contact exactly 0 (a faster search); e.g.
             :func:`contact_cutoff`, past which :func:`remove_noise` zeroes the value anyway.
+        search: A neighbour list over ``points`` against the selected vertices (same answer, faster for a hand that
+            moved a little since the last call); its cut-off replaces ``cutoff_m``.
 
     Returns:
         ``1 - tanh(100 d)`` per object point, differentiable w.r.t. points and hand vertices.
     """
     ref = hand_verts if vert_ids is None else hand_verts.index_select(1, vert_ids.reshape(-1))
+    if search is not None:
+        return contact_from_distance(search.nearest(ref).dists)
     return contact_from_distance(nearest_points(points, ref, max_block=max_block, max_distance=cutoff_m).dists)
 
 
@@ -98,11 +104,14 @@ def hand_contact_map(
     vert_ids: Int[Tensor, " num_selected"] | None = None,
     noise_floor: float = NOISE_FLOOR,
     fast_search: bool = False,
+    search: NeighbourList | None = None,
 ) -> Float[Tensor, "batch num_points"]:
     """The map C'' a hand induces: :func:`compute_contact_map` (float32) with values ``<= noise_floor`` zeroed.
 
     ``fast_search`` stops the nearest-vertex search at :func:`contact_cutoff` (same value and gradient, several
-    times faster when much of the object is far from the hand).
+    times faster when much of the object is far from the hand); ``search``, a neighbour list with that cut-off
+    (see :func:`compute_contact_map`), answers the same faster again.
     """
     cutoff = contact_cutoff(noise_floor) if fast_search else None
-    return remove_noise(compute_contact_map(points.float(), hand_verts.float(), vert_ids, cutoff_m=cutoff), noise_floor)
+    c = compute_contact_map(points.float(), hand_verts.float(), vert_ids, cutoff_m=cutoff, search=search)
+    return remove_noise(c, noise_floor)

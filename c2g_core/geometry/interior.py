@@ -14,6 +14,7 @@ import torch
 from jaxtyping import Bool, Float, Int
 from torch import Tensor
 
+from c2g_core.geometry.neighbour_list import NeighbourList
 from c2g_core.geometry.nn import DEFAULT_MAX_BLOCK, gather_points, nearest_points
 from c2g_core.geometry.normals import vertex_normals
 
@@ -36,6 +37,7 @@ def compute_interior(
     hand_normals: Float[Tensor, "batch num_verts 3"] | None = None,
     max_block: int = DEFAULT_MAX_BLOCK,
     cutoff_m: float | None = None,
+    search: NeighbourList | None = None,
 ) -> InteriorResult:
     """Classify object points as inside or outside the hand by the nearest-vertex normal test.
 
@@ -49,6 +51,8 @@ def compute_interior(
         cutoff_m: Points farther than this from every hand vertex are outside (signed distance ``cutoff_m``, a
             lower bound) without a full search; it must exceed the hand's half-thickness (the default hand's
             deepest interior point is 2.0 cm from a vertex).
+        search: A neighbour list over ``points`` (same answer, faster when called again for a hand that moved a
+            little); its cut-off replaces ``cutoff_m``.
 
     Returns:
         Signed distances (differentiable w.r.t. points and hand vertices), the interior mask and
@@ -62,7 +66,11 @@ def compute_interior(
             raise ValueError("compute_interior needs hand_faces or hand_normals")
         with torch.no_grad():  # the normals only decide the sign
             hand_normals = vertex_normals(hand_verts, hand_faces)
-    nearest = nearest_points(points, hand_verts, max_block=max_block, max_distance=cutoff_m)
+    if search is not None:
+        cutoff_m = search.cutoff_m
+        nearest = search.nearest(hand_verts)
+    else:
+        nearest = nearest_points(points, hand_verts, max_block=max_block, max_distance=cutoff_m)
     with torch.no_grad():
         v_nn = gather_points(hand_verts, nearest.idx)  # (B, N, 3)
         side = ((points - v_nn) * gather_points(hand_normals.detach(), nearest.idx)).sum(-1)  # (B, N); < 0 inside

@@ -8,6 +8,7 @@ from jaxtyping import Float, Int
 from torch import Tensor
 
 from c2g_core.geometry.contact import NOISE_FLOOR, hand_contact_map
+from c2g_core.geometry.neighbour_list import NeighbourList
 
 
 def contact_consistency_loss(
@@ -18,6 +19,7 @@ def contact_consistency_loss(
     noise_floor: float = NOISE_FLOOR,
     reduction: Literal["sum", "mean"] = "sum",
     fast_search: bool = False,
+    search: NeighbourList | None = None,
 ) -> Float[Tensor, " batch"]:
     """Squared difference between the input map C' and the map C'' the predicted hand induces.
 
@@ -33,10 +35,12 @@ def contact_consistency_loss(
         reduction: Over points: ``"sum"`` (the squared norm of the paper) or ``"mean"``.
         fast_search: Stop the nearest-vertex search at the distance where C'' falls to the noise floor (same
             value and gradient, several times faster when much of the object is far from the hand).
+        search: A neighbour list over ``points`` against the selected vertices with that cut-off (the same answer;
+            faster when the loss is evaluated again for a hand that moved a little, as in refinement).
 
     Returns:
         Per-sample loss.
     """
-    c2 = hand_contact_map(points, hand_verts, vert_ids, noise_floor, fast_search)
+    c2 = hand_contact_map(points, hand_verts, vert_ids, noise_floor, fast_search, search)
     sq = (contact.float() - c2) ** 2
     return sq.sum(-1) if reduction == "sum" else sq.mean(-1)

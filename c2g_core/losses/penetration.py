@@ -8,6 +8,7 @@ from jaxtyping import Bool, Float, Int
 from torch import Tensor
 
 from c2g_core.geometry.interior import compute_interior
+from c2g_core.geometry.neighbour_list import NeighbourList
 
 
 def penetration_loss_from_interior(
@@ -41,6 +42,7 @@ def penetration_loss(
     hand_faces: Int[Tensor, "num_faces 3"],
     form: Literal["paper", "code"] = "paper",
     cutoff_m: float | None = None,
+    search: NeighbourList | None = None,
 ) -> Float[Tensor, " batch"]:
     """Penetration of the object into the hand, by the nearest-normal interior test.
 
@@ -51,11 +53,13 @@ def penetration_loss(
         form: See :func:`penetration_loss_from_interior`.
         cutoff_m: Object points farther than this from every hand vertex count as outside without a full search
             (see :func:`~c2g_core.geometry.interior.compute_interior`).
+        search: A neighbour list over ``points`` (the same answer, faster for a hand that moved a little since the
+            last call); its cut-off replaces ``cutoff_m``.
 
     Returns:
         Per-sample loss, differentiable w.r.t. the hand vertices.
     """
-    res = compute_interior(points.float(), hand_verts.float(), hand_faces=hand_faces, cutoff_m=cutoff_m)
+    res = compute_interior(points.float(), hand_verts.float(), hand_faces=hand_faces, cutoff_m=cutoff_m, search=search)
     return penetration_loss_from_interior(res.signed_dists.abs(), res.interior, form)
 
 

@@ -21,6 +21,8 @@ import torch
 from jaxtyping import Float
 from torch import Tensor
 
+from c2g_core.geometry.contact import contact_cutoff
+from c2g_core.geometry.neighbour_list import DEFAULT_SKIN_M, NeighbourList
 from c2g_core.geometry.sdf import SdfGrid
 from c2g_core.hand.model import HandModel
 from c2g_core.hand.topology import PART_NAMES
@@ -80,6 +82,12 @@ class RefineConfig:
     """Object points farther than this from every hand vertex are outside the hand, without a full search (must
     exceed the hand's half-thickness: the default hand's deepest interior point is 2.0 cm from a vertex). None
     searches every point."""
+    neighbour_lists: bool = True
+    """Answer the losses' nearest-vertex searches from neighbour lists that are rebuilt only when the hand has moved
+    more than ``skin_m`` (the same answer as a fresh search every step, several times faster; docs/performance.md).
+    False searches afresh at every step."""
+    skin_m: float = DEFAULT_SKIN_M
+    """How far (metres) the hand may move before a grasp's neighbour lists are rebuilt."""
 
 
 def refine_preset(name: str) -> RefineConfig:
@@ -133,18 +141,29 @@ def part_penetration(
         return PartPenetration(counts=counts, depth_m=depth.amax(dim=1))
 
 
+@dataclasses.dataclass(frozen=True)
+class _Searches:
+    """The neighbour lists of the two searches of the loss (None: search afresh)."""
+
+    interior: NeighbourList | None = None
+    contact: NeighbourList | None = None
+
+
 def _loss_terms(
     hand: HandModel, params: list[Tensor], init: list[Tensor], points: Tensor, contact: Tensor, sdf: SdfGrid,
-    cfg: RefineConfig, record: bool, normals: Tensor | None,
+    cfg: RefineConfig, record: bool, normals: Tensor | None, searches: _Searches,
 ) -> tuple[dict[str, Tensor], Tensor]:
     go, hp, tr = params
     verts = hand(go, hp, transl=tr).vertices
     ids = hand.prior_ids if cfg.consistency_on_prior else None
     terms = {
         "consistency": contact_consistency_loss(
-            contact, points, verts, ids, reduction=cfg.consistency_reduction, fast_search=True
+            contact, points, verts, ids, reduction=cfg.consistency_reduction, fast_search=True,
+            search=searches.contact,
         ),
-        "penetration": penetration_loss(points, verts, hand.faces, cfg.penetration_form, cfg.interior_cutoff_m),
+        "penetration": penetration_loss(
+            points, verts, hand.faces, cfg.penetration_form, cfg.interior_cutoff_m, search=searches.interior
+        ),
         "regulariser": torch.cat([p - p0 for p, p0 in zip(params, init)], dim=1).square().sum(1).add(1e-12).sqrt(),
     }  # fmt: skip
     if cfg.w_hand_sdf > 0 or record:  # not in the paper's loss: computed only when weighted or recorded
@@ -215,6 +234,11 @@ def refine_grasp(
     steps = cfg.steps if cfg.mode != "none" and bool(blocks.any()) else 0
     opt = torch.optim.Adam(free, lr=cfg.lr) if steps else None
 
+    searches = _Searches()
+    if cfg.neighbour_lists and steps:
+        pts = points.float()
+        searches = _Searches(NeighbourList(pts, cfg.interior_cutoff_m, cfg.skin_m),
+                             NeighbourList(pts, contact_cutoff(), cfg.skin_m))  # fmt: skip
     rec: dict[str, list] = {k: [] for k in ("go", "hp", "tr", "counts", "depth", "blocks")}
     rec_losses: dict[str, list[np.ndarray]] = {}
 
@@ -231,7 +255,7 @@ def refine_grasp(
             rec_losses.setdefault(name, []).append(value.detach().numpy().copy())
         rec_losses.setdefault("total", []).append(_weighted(terms, cfg).detach().numpy().copy())
 
-    terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record, normals)
+    terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record, normals, searches)
     _record(terms, verts)
     for step in range(steps):
         assert opt is not None
@@ -255,7 +279,7 @@ def refine_grasp(
             for p, good in zip(free, last_good):
                 p.copy_(torch.where(diverged[:, None], good, p))
                 good.copy_(p)
-        terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record, normals)
+        terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record, normals, searches)
         _record(terms, verts)
         if on_step is not None:
             on_step(step + 1, HandParams(*(free[i].detach() for i in (0, 1, 2))), {k: v.detach() for k, v in

@@ -46,8 +46,10 @@ class TrainerConfig:
     """Randomly subsample every cloud to this many points per step (None: use the dataset's points)."""
     augment: AugmentConfig = AugmentConfig()
     """Random rigid augmentation of training batches."""
-    amp: Literal["none", "bf16"] = "none"
-    """Autocast the networks to bfloat16 (hand layer, geometry and losses stay float32)."""
+    amp: Literal["none", "bf16", "auto"] = "none"
+    """Autocast the networks to bfloat16 (hand layer, geometry and losses stay float32). 'auto': bf16 where the
+    hardware computes it natively (a CUDA GPU with bf16, a CPU with AVX-512 or AMX), float32 elsewhere: on an AVX2
+    CPU bf16 is emulated and a GraspNet step is about 11x slower than in float32 (docs/performance.md)."""
     device: Literal["auto", "cpu", "cuda"] = "auto"
     """Where to train; auto picks CUDA (the LOCAL_RANK GPU under torchrun) when available."""
     threads: int | None = None

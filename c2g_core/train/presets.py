@@ -30,7 +30,7 @@ PAPER_TRAINER = TrainerConfig(batch_size=32, lr=1e-4, epochs=130, num_points=204
 # A CPU budget is a few thousand steps, where the paper's constant 1e-4 barely starts: a 10x peak rate with a
 # warm-up and cosine decay gets much further in the same steps.
 CPU_TRAINER = TrainerConfig(batch_size=32, lr=1e-3, lr_schedule="cosine", warmup_steps=200, epochs=30, num_points=1024,
-                            amp="bf16", threads=None, val_every=500, checkpoint_every=500)  # fmt: skip
+                            amp="auto", threads=None, val_every=500, checkpoint_every=500)  # fmt: skip
 SMOKE_TRAINER = TrainerConfig(
     batch_size=4, epochs=1, max_steps=2, num_points=128, val_every=1, val_max_batches=1, checkpoint_every=1,
     progress=False,

@@ -111,6 +111,15 @@ def subsample_points(batch: GraspSample, num_points: int | None, generator: torc
     return batch._replace(points=take(batch.points), normals=take(batch.normals), contact=batch.contact.gather(1, idx))
 
 
+def resolve_amp(amp: str, device: torch.device) -> str:
+    """'bf16' or 'none': what ``TrainerConfig.amp`` means on ``device`` ('auto' asks the hardware)."""
+    if amp != "auto":
+        return amp
+    if device.type == "cuda":
+        return "bf16" if torch.cuda.is_bf16_supported() else "none"
+    return "bf16" if device.type == "cpu" and torch.ops.mkldnn._is_mkldnn_bf16_supported() else "none"
+
+
 def to_device(batch: GraspSample, device: torch.device) -> GraspSample:
     """Move a collated batch to ``device`` as float32."""
     return GraspSample(*(torch.as_tensor(x).to(device=device, dtype=torch.float32) for x in batch))
@@ -159,7 +168,7 @@ class Trainer:
         return self.rank == 0
 
     def _autocast(self):
-        if self.tcfg.amp == "bf16":
+        if resolve_amp(self.tcfg.amp, self.device) == "bf16":
             return torch.autocast(device_type=self.device.type, dtype=torch.bfloat16)
         return nullcontext()
 

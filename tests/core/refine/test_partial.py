@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from c2g_core.geometry import build_sdf_grid, compute_contact_map, load_object
+from c2g_core.geometry.neighbour_list import NeighbourList
 from c2g_core.hand import default_hand
 from c2g_core.hand.topology import INDEX, finger_pose_slice
 from c2g_core.losses.grip import grip_loss
@@ -117,3 +118,21 @@ def test_grip_term_needs_normals_and_balances_the_contacts(scene) -> None:
     recorded = runs[1.0].trajectory.losses["grip"][:, 0]
     assert recorded[-1] < recorded[0]
     assert grip(runs[1.0]) < grip(runs[0.0]) - 0.05
+
+
+@pytest.mark.parametrize("mode", ["pap", "global"])
+def test_neighbour_lists_give_the_fresh_search_result(scene, mode: str, monkeypatch) -> None:
+    hand, sdf, points, params, contact = scene
+    cfg = RefineConfig(steps=40, mode=mode)
+    calls: list[int] = []
+    answer = NeighbourList.nearest
+    monkeypatch.setattr(NeighbourList, "nearest", lambda self, ref: calls.append(1) or answer(self, ref))
+    fast = refine_grasp(hand, params, points, contact, sdf, cfg, record=True)
+    assert len(calls) == 2 * 41  # both searches of every evaluation came from the lists
+    exact = refine_grasp(hand, params, points, contact, sdf, dataclasses.replace(cfg, neighbour_lists=False),
+                         record=True)  # fmt: skip
+    for name in ("global_orient", "hand_pose", "transl"):
+        assert torch.equal(getattr(fast.params, name), getattr(exact.params, name))
+    assert fast.trajectory is not None and exact.trajectory is not None
+    for name, values in exact.trajectory.losses.items():
+        assert (fast.trajectory.losses[name] == values).all(), name

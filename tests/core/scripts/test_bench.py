@@ -25,7 +25,9 @@ def test_quick_bench_writes_every_item(report) -> None:
     gen = on_disk["items"]["generate"]
     assert {"K=1", "K=2"} <= set(gen) and gen["K=2"]["median_s"] > 0
     train = on_disk["items"]["training"]
-    assert train["ContactCVAE/cpu"]["samples_per_s"] > 0 and train["GraspNet/cpu"]["samples_per_s"] > 0
+    for net in ("ContactCVAE", "GraspNet"):  # quick: the smoke preset, timed once with its amp setting
+        (key,) = [k for k in train if k.startswith(f"{net}/cpu/")]
+        assert train[key]["samples_per_s"] > 0 and train[key]["amp_auto"] is True
     slider = on_disk["items"]["slider_step"]
     assert slider["core"]["median_s"] > 0
     if "viewer" in slider:  # benchmarks/bench_viewer.py ran (source checkout with viser)

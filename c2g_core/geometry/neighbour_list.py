@@ -1,0 +1,143 @@
+"""Exact nearest neighbours of fixed query points among reference points that move a little at a time.
+
+Refinement asks the same question at every step: for each object point (fixed), which hand vertex (moving) is
+nearest, if any is within a cut-off? Searching from scratch costs a KD-tree per grasp per step. A neighbour list
+(Verlet list, the molecular-dynamics device) answers it exactly at a fraction of the cost: when the lists are built
+it keeps, for each query point ``q`` whose nearest reference is at ``d0 <= cutoff + skin``, every reference point
+within ``d0 + 2 * skin`` of it. While no reference point has moved more than ``skin`` since, the nearest one is
+among them (a point nearer now than the old nearest was at most ``d0 + skin`` away now, so at most ``d0 + 2 skin``
+then), and a query point without a list is still farther than the cut-off. A batch element whose references moved
+farther gets its lists rebuilt at that call; the others keep theirs.
+
+Every call returns what :func:`~c2g_core.geometry.nn.nearest_points` with ``max_distance=cutoff`` returns for the
+same positions (up to float32 rounding among near-ties: the candidates are ranked in float32, the tree in float64).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import torch
+from jaxtyping import Float
+from scipy.spatial import cKDTree
+from torch import Tensor
+
+from c2g_core.geometry.nn import NearestResult, gather_points, nearest_points
+
+DEFAULT_SKIN_M = 0.002
+"""How far (metres) references may move before a batch element's lists are rebuilt. Larger skins rebuild less often
+but keep more candidates; 2 mm is the fastest for PAP on the bundled objects (docs/performance.md)."""
+
+
+_REF_BITS = 21
+"""Low bits of a candidate's ranking key that hold its reference index (up to 2M references)."""
+
+
+class NeighbourList:
+    """Nearest reference point within ``cutoff_m`` of each fixed query point, for references that move.
+
+    Args:
+        query: The fixed query points (e.g. object points), metres.
+        cutoff_m: Query points with no reference within it are "far" (distance ``inf``, index 0); None: no cut-off.
+        skin_m: See :data:`DEFAULT_SKIN_M`.
+
+    On a non-CPU device every call is a plain (blocked brute-force) :func:`nearest_points` search.
+    """
+
+    def __init__(
+        self, query: Float[Tensor, "batch num_query 3"], cutoff_m: float | None, skin_m: float = DEFAULT_SKIN_M
+    ) -> None:
+        if skin_m <= 0:
+            raise ValueError(f"skin_m must be positive, got {skin_m}")
+        self.query = query
+        self.cutoff_m = cutoff_m
+        self.skin_m = skin_m
+        self.rebuilds = 0
+        """Batch elements whose lists were (re)built so far (each costs about two plain searches)."""
+        self._cpu = query.device.type == "cpu"
+        self._query64 = query.detach().to(torch.float64).numpy() if self._cpu else None
+        self._query_flat = query.detach().reshape(-1, 3)
+        self._ref0: Tensor | None = None  # (B, M, 3) reference positions when each element's lists were built
+        empty = torch.zeros(0, dtype=torch.long)
+        # per batch element: candidate pairs as (query xyz (3, P), global query index (P,), global reference index
+        # (P,)) and the global indices of its queries that have candidates (A,)
+        self._lists: list[tuple[Tensor, Tensor, Tensor, Tensor]] = [
+            (torch.zeros(3, 0), empty, empty, empty)
+        ] * query.shape[0]
+        self._flat: tuple[Tensor, Tensor, Tensor, Tensor] | None = None
+
+    def nearest(self, ref: Float[Tensor, "batch num_ref 3"]) -> NearestResult:
+        """The nearest point of ``ref`` (the references' current positions) for every query point."""
+        if not self._cpu:
+            return nearest_points(self.query, ref, max_distance=self.cutoff_m)
+        if ref.shape[1] >= 1 << _REF_BITS:
+            raise ValueError(f"NeighbourList handles up to {1 << _REF_BITS} reference points, got {ref.shape[1]}")
+        ref_d = ref.detach()
+        if self._ref0 is None or self._ref0.shape != ref_d.shape:
+            stale = list(range(ref.shape[0]))
+            self._ref0 = ref_d.clone()
+        else:
+            moved = torch.linalg.vector_norm(ref_d - self._ref0, dim=-1).amax(dim=-1)
+            stale = torch.nonzero(moved > self.skin_m).flatten().tolist()
+        if stale:
+            self._rebuild(stale, ref_d)
+        return self._answer(ref)
+
+    # ---------------------------------------------------------------------------------------------- internals
+    def _rebuild(self, stale: list[int], ref_d: Tensor) -> None:
+        assert self._ref0 is not None and self._query64 is not None
+        ref64 = ref_d.to(torch.float64).numpy()
+        cut = np.inf if self.cutoff_m is None else self.cutoff_m
+        skin = self.skin_m
+        n, m = ref_d.shape[1], self.query.shape[1]
+
+        def build(b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            q, r = self._query64[b], ref64[b]
+            tree = cKDTree(r, balanced_tree=False, compact_nodes=False)
+            d0, _ = tree.query(q, k=1, distance_upper_bound=cut + skin)
+            active = np.flatnonzero(np.isfinite(d0))
+            cand = tree.query_ball_point(q[active], d0[active] + 2 * skin, return_sorted=False)
+            counts = np.fromiter((len(c) for c in cand), np.int64, len(cand))
+            refs = np.fromiter(itertools.chain.from_iterable(cand), np.int64, int(counts.sum()))
+            return active, np.repeat(active, counts), refs
+
+        built = [build(b) for b in stale]  # one after the other: faster than threads here (the lists hold the GIL)
+        for b, (active, q_of_pair, r_of_pair) in zip(stale, built):
+            q_global = torch.from_numpy(q_of_pair + b * m)
+            q_xyz = self._query_flat.index_select(0, q_global).T.contiguous()
+            self._lists[b] = (q_xyz, q_global, torch.from_numpy(r_of_pair + b * n), torch.from_numpy(active + b * m))
+            self._ref0[b] = ref_d[b]
+        self.rebuilds += len(stale)
+        self._flat = None
+
+    def _answer(self, ref: Tensor) -> NearestResult:
+        b, n = self.query.shape[:2]
+        m = ref.shape[1]
+        if self._flat is None:
+            self._flat = tuple(torch.cat(x, dim=-1) for x in zip(*self._lists))  # type: ignore[assignment]
+        assert self._flat is not None
+        q_xyz, q_of_pair, r_of_pair, active = self._flat
+        idx_flat = torch.zeros(b * n, dtype=torch.long)
+        far_flat = torch.ones(b * n, dtype=torch.bool)
+        if len(active):
+            with torch.no_grad():
+                diff = q_xyz - ref.detach().reshape(-1, 3).T.contiguous().index_select(1, r_of_pair)  # (3, P)
+                d2 = diff[0] * diff[0] + diff[1] * diff[1] + diff[2] * diff[2]
+                # One pass finds each query's least distance and its reference: a non-negative float32's bits
+                # order as its value, so (bits << _REF_BITS) | reference index is minimal at the nearest candidate.
+                local_ref = r_of_pair % m
+                key = (d2.view(torch.int32).long() << _REF_BITS) | local_ref
+                best = torch.full((b * n,), torch.iinfo(torch.long).max, dtype=torch.long)
+                best = best.scatter_reduce(0, q_of_pair, key, "amin").index_select(0, active)
+                nearest_ref = best & ((1 << _REF_BITS) - 1)
+                near = torch.ones(len(active), dtype=torch.bool)
+                if self.cutoff_m is not None:  # decided in float64, as the tree decides it
+                    r_near = ref.detach().reshape(-1, 3).index_select(0, nearest_ref + active // n * m)
+                    q_near = self._query_flat.index_select(0, active)
+                    near = (q_near.double() - r_near.double()).square().sum(-1) <= self.cutoff_m**2
+            idx_flat[active] = torch.where(near, nearest_ref, 0)
+            far_flat[active] = ~near
+        idx, far = idx_flat.reshape(b, n), far_flat.reshape(b, n)
+        dists = torch.linalg.vector_norm(self.query - gather_points(ref, idx), dim=-1)
+        return NearestResult(dists=torch.where(far, torch.full_like(dists, np.inf), dists), idx=idx)

@@ -1,0 +1,60 @@
+"""NeighbourList answers exactly what a fresh nearest_points search answers, while rebuilding rarely."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from c2g_core.geometry import nearest_points
+from c2g_core.geometry.neighbour_list import NeighbourList
+
+
+def _walk(steps: int, step_m: float, seed: int = 0) -> list[torch.Tensor]:
+    """Reference clouds (B=3, M=200) drifting and jittering by about ``step_m`` per step around fixed queries."""
+    gen = torch.Generator().manual_seed(seed)
+    ref = 0.05 * torch.randn(3, 200, 3, generator=gen)
+    drift = torch.randn(3, 1, 3, generator=gen)
+    out = []
+    for _ in range(steps):
+        ref = ref + step_m * (drift + torch.randn(3, 200, 3, generator=gen)) / 2
+        out.append(ref.clone())
+    return out
+
+
+@pytest.mark.parametrize("cutoff", [0.02, None])
+def test_same_answer_as_a_fresh_search_at_every_step(cutoff: float | None) -> None:
+    query = 0.06 * torch.randn(3, 300, 3, generator=torch.Generator().manual_seed(1))
+    lists = NeighbourList(query, cutoff, skin_m=0.002)
+    refs = _walk(60, 0.0004)
+    for ref in refs:
+        ref = ref.requires_grad_(True)
+        got = lists.nearest(ref)
+        want = nearest_points(query, ref, max_distance=cutoff)
+        assert torch.equal(got.idx, want.idx)
+        assert torch.equal(torch.isinf(got.dists), torch.isinf(want.dists))
+        finite = torch.isfinite(want.dists)
+        torch.testing.assert_close(got.dists[finite], want.dists[finite], rtol=0, atol=1e-7)
+        g_got = torch.autograd.grad(got.dists[finite].sum(), ref)[0]
+        g_want = torch.autograd.grad(want.dists[finite].sum(), ref)[0]
+        torch.testing.assert_close(g_got, g_want)
+    # 0.4 mm steps against a 2 mm skin: every element is rebuilt a few times, far fewer than once per step
+    assert 3 <= lists.rebuilds < 3 * 60 / 2
+
+
+def test_only_the_elements_that_moved_are_rebuilt() -> None:
+    query = 0.05 * torch.randn(2, 100, 3, generator=torch.Generator().manual_seed(2))
+    ref = 0.05 * torch.randn(2, 80, 3, generator=torch.Generator().manual_seed(3))
+    lists = NeighbourList(query, 0.03, skin_m=0.002)
+    lists.nearest(ref)
+    assert lists.rebuilds == 2
+    moved = ref.clone()
+    moved[1] += torch.tensor([0.003, 0.0, 0.0])  # past the skin: element 1 only
+    moved[0, 0] += torch.tensor([0.0015, 0.0, 0.0])  # within the skin
+    got = lists.nearest(moved)
+    assert lists.rebuilds == 3
+    assert torch.equal(got.idx, nearest_points(query, moved, max_distance=0.03).idx)
+
+
+def test_rejects_a_non_positive_skin() -> None:
+    with pytest.raises(ValueError, match="skin_m"):
+        NeighbourList(torch.zeros(1, 4, 3), 0.01, skin_m=0.0)
