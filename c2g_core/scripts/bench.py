@@ -230,12 +230,14 @@ def bench_pap_batched(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict
     k, steps = (2, 2) if cfg.quick else (cfg.pap_grasps, cfg.steps)
     contact = engine.decode_contact(obj, engine.sample_latents(k, seed=2))
     pred = engine.predict_grasp(obj, contact)
-    lists, fresh = RefineConfig(mode="pap", steps=steps), RefineConfig(mode="pap", steps=steps, neighbour_lists=False)
+    auto = RefineConfig(mode="pap", steps=steps)  # the lists for the batch, a fresh search for one grasp at a time
+    lists = dataclasses.replace(auto, neighbour_lists=True)
+    fresh = dataclasses.replace(auto, neighbour_lists=False)
 
     def one(i: int) -> HandParams:
         p = pred.params
         sub = HandParams(p.global_orient[i : i + 1], p.hand_pose[i : i + 1], p.transl[i : i + 1])
-        return engine.refine(obj, contact[i : i + 1], sub, record=False, cfg=lists).params
+        return engine.refine(obj, contact[i : i + 1], sub, record=False, cfg=auto).params
 
     def batched(cfg_: RefineConfig, out: list[HandParams]) -> Callable[[], None]:
         return lambda: out.append(engine.refine(obj, contact, pred.params, record=False, cfg=cfg_).params)

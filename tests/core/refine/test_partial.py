@@ -123,7 +123,7 @@ def test_grip_term_needs_normals_and_balances_the_contacts(scene) -> None:
 @pytest.mark.parametrize("mode", ["pap", "global"])
 def test_neighbour_lists_give_the_fresh_search_result(scene, mode: str, monkeypatch) -> None:
     hand, sdf, points, params, contact = scene
-    cfg = RefineConfig(steps=40, mode=mode)
+    cfg = RefineConfig(steps=40, mode=mode, neighbour_lists=True)
     calls: list[int] = []
     answer = NeighbourList.nearest
     monkeypatch.setattr(NeighbourList, "nearest", lambda self, ref: calls.append(1) or answer(self, ref))
