@@ -51,6 +51,7 @@ class ViewerApp:
             seed_a=seed_a,
             seed_b=seed_b,
             refine_steps=cfg.refine.steps,
+            hand_in_object_weight=cfg.refine.w_hand_sdf,
             gif_frames=cfg.gif_frames,
         )
         self.sessions: dict[int, ClientSession] = {}

@@ -15,6 +15,7 @@ from c2g_core.atomic import write_bytes_atomic
 from c2g_core.errors import ArgumentError, user_errors_as_one_line
 from c2g_core.pipeline import EngineConfig
 from c2g_core.refine import RefineConfig
+from c2g_viz.refinement_view import VIEWER_REFINE
 
 log = logging.getLogger("c2g_viz")
 
@@ -52,8 +53,9 @@ class VizConfig:
     """Largest mesh accepted by "Load object"."""
     shadows: bool = True
     """Shadows in the browser view (turn off for slow software-GL browsers)."""
-    refine: RefineConfig = RefineConfig()
-    """Refinement settings of "Run refinement" (its steps are the panel's initial "Steps"; the panel sets the mode)."""
+    refine: RefineConfig = VIEWER_REFINE
+    """Refinement settings of "Run refinement": the paper's plus a hand-in-object weight of 10 (the panel's initial
+    "Steps" and "Hand-in-object weight"; the panel sets the mode and the selection rule)."""
     engine: Annotated[EngineConfig, tyro.conf.arg(name="")] = EngineConfig()
     """Weights and hand."""
 

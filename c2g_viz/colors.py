@@ -33,6 +33,37 @@ def contact_to_rgb(contact: np.ndarray) -> np.ndarray:
     return np.rint(rgb).astype(np.uint8)
 
 
+STATE_LABELS: dict[str, str] = {"penetrating": "penetrating", "optimised": "being optimised", "frozen": "frozen"}
+"""Legend text of each part state."""
+
+
+def _hex(rgb) -> str:
+    return "#" + "".join(f"{int(c):02x}" for c in rgb)
+
+
+def contact_colorbar_html() -> str:
+    """A horizontal colour bar of :func:`contact_to_rgb` with its value ticks (HTML for the panel)."""
+    stops = ", ".join(f"{_hex(c)} {100 * v:.0f}%" for v, c in zip(_HEAT_STOPS, _HEAT_RGB))
+    ticks = "".join(f'<span>{v:g}</span>' for v in (0, 0.25, 0.5, 0.75, 1))
+    return (
+        '<div style="font-size:0.8em;line-height:1.3">'
+        f'<div style="height:10px;border-radius:3px;background:linear-gradient(to right, {stops})"></div>'
+        f'<div style="display:flex;justify-content:space-between">{ticks}</div>'
+        "<div>contact value 1 − tanh(100 d): 1 touching the hand, 0.05 at 1.8 cm</div></div>"
+    )
+
+
+def state_legend_html() -> str:
+    """The legend of the 'Highlight penetrating fingers' colours (HTML for the panel)."""
+    items = "".join(
+        f'<span style="margin-right:0.8em;white-space:nowrap"><span style="display:inline-block;width:0.8em;'
+        f'height:0.8em;border-radius:2px;vertical-align:-0.1em;background:{_hex(STATE_RGB[s])}"></span> '
+        f"{STATE_LABELS[s]}</span>"
+        for s in STATE_RGB
+    )
+    return f'<div style="font-size:0.8em">{items}</div>'
+
+
 class PointToVertexMap:
     """Carries per-point contact onto mesh vertices (nearest sampled point), built once per object."""
 

@@ -9,6 +9,8 @@ import viser
 import viser.uplot
 
 from c2g_core.hand.topology import PART_NAMES
+from c2g_core.refine.selection import SELECTION_PRESETS
+from c2g_viz.colors import contact_colorbar_html, state_legend_html
 from c2g_viz.uploads import UPLOAD_TYPES, UPLOAD_UNITS
 
 MODES: dict[str, str] = {"PAP": "pap", "global": "global", "none": "none"}
@@ -27,6 +29,8 @@ class PanelDefaults:
     seed_a: int = 0
     seed_b: int = 1
     refine_steps: int = 200
+    hand_in_object_weight: float = 0.0
+    selection_rule: str = "paper"
     gif_frames: int = 24
 
 
@@ -45,16 +49,21 @@ class ControlPanel:
     gui_seed_b: viser.GuiNumberHandle
     gui_alpha: viser.GuiSliderHandle
     gui_interp: viser.GuiDropdownHandle
+    gui_colorbar: viser.GuiHtmlHandle
+    gui_show_points: viser.GuiCheckboxHandle
     gui_show_raw: viser.GuiCheckboxHandle
     gui_show_refined: viser.GuiCheckboxHandle
     gui_translucent: viser.GuiCheckboxHandle
     gui_grasp_info: viser.GuiMarkdownHandle
     gui_mode: viser.GuiDropdownHandle
     gui_steps: viser.GuiNumberHandle
+    gui_rule: viser.GuiDropdownHandle
+    gui_hand_weight: viser.GuiNumberHandle
     gui_run: viser.GuiButtonHandle
     gui_iteration: viser.GuiSliderHandle
     gui_play: viser.GuiButtonHandle
     gui_highlight: viser.GuiCheckboxHandle
+    gui_legend: viser.GuiHtmlHandle
     gui_parts_text: viser.GuiMarkdownHandle
     gui_loss_plot: viser.GuiUplotHandle
     gui_part_plot: viser.GuiUplotHandle
@@ -108,6 +117,9 @@ def make_control_panel(gui: viser.GuiApi, d: PanelDefaults) -> ControlPanel:
         gui_seed_b = gui.add_number("Seed B", initial_value=d.seed_b, step=1)
         gui_alpha = gui.add_slider("A → B", min=0.0, max=1.0, step=0.01, initial_value=0.0)
         gui_interp = gui.add_dropdown("Interpolation", options=("linear", "slerp"), initial_value="linear")
+        gui_colorbar = gui.add_html(contact_colorbar_html())
+        gui_show_points = gui.add_checkbox("Contact points", initial_value=False,
+                                           hint="Also draw the sampled object points the contact map lives on")
     with gui.add_folder("Grasp"):
         gui_show_raw = gui.add_checkbox("GraspNet hand", initial_value=True, hint="The raw GraspNet output")
         gui_show_refined = gui.add_checkbox("Refined hand", initial_value=True,
@@ -117,12 +129,20 @@ def make_control_panel(gui: viser.GuiApi, d: PanelDefaults) -> ControlPanel:
     with gui.add_folder("Refinement"):
         gui_mode = gui.add_dropdown("Mode", options=tuple(MODES), initial_value="PAP")
         gui_steps = gui.add_number("Steps", initial_value=d.refine_steps, min=1, max=2000, step=1)
+        gui_rule = gui.add_dropdown("Selection rule", options=tuple(SELECTION_PRESETS),
+                                    initial_value=d.selection_rule,
+                                    hint=" · ".join(f"{k}: {v[0]}" for k, v in SELECTION_PRESETS.items()))
+        gui_hand_weight = gui.add_number("Hand-in-object weight", initial_value=d.hand_in_object_weight, min=0.0,
+                                         max=1000.0, step=1.0,
+                                         hint="Weight of the hand vertices inside the object (not in the paper's "
+                                              "loss; 0 = the paper's, as c2g generate)")  # fmt: skip
         gui_run = gui.add_button("Run refinement", icon=viser.Icon.PLAYER_TRACK_NEXT)
         gui_iteration = gui.add_slider("Iteration", min=0, max=max(1, d.refine_steps), step=1, initial_value=0,
                                        disabled=True)  # fmt: skip
         gui_play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, disabled=True)
         gui_highlight = gui.add_checkbox("Highlight penetrating fingers", initial_value=True,
                                          hint="Red: penetrating · orange: being optimised · grey: frozen")  # fmt: skip
+        gui_legend = gui.add_html(state_legend_html())
         gui_parts_text = gui.add_markdown("*Run refinement to see which parts PAP selects.*")
         gui_loss_plot = make_loss_plot(gui, ("total",))
         gui_part_plot = _empty_plot(gui, "Penetrating vertices per part", PART_NAMES, _PART_STROKES,

@@ -27,12 +27,13 @@ from c2g_core.geometry import ObjectMesh, load_object
 from c2g_core.hand.topology import PART_NAMES
 from c2g_core.pipeline import GraspEngine
 from c2g_core.refine import RefineConfig
+from c2g_core.refine.selection import SELECTION_PRESETS
 from c2g_core.structs import HandParams
 from c2g_viz import scene
 from c2g_viz.actions import GraspActions
 from c2g_viz.colors import REFINED_HAND_RGB, STATE_RGB, part_states
 from c2g_viz.panels import ControlPanel, PanelDefaults, make_control_panel, make_loss_plot
-from c2g_viz.refinement_view import BLOCK_NAMES, RefinementView, parts_text, refinement_view
+from c2g_viz.refinement_view import BLOCK_NAMES, VIEWER_REFINE, RefinementView, parts_text, refinement_view
 from c2g_viz.render import Backend
 from c2g_viz.uploads import UploadError, load_uploaded_object
 from c2g_viz.worker import LatestWorker
@@ -55,13 +56,15 @@ def camera_distance(extents_m: np.ndarray, fov_rad: float, share: float = OBJECT
     return radius / (share * np.tan(0.5 * fov_rad))
 
 
+
+
 @dataclasses.dataclass(frozen=True)
 class SessionConfig:
     """Settings shared by every client session."""
 
-    refine: RefineConfig = RefineConfig()
-    """Refinement settings ("Run refinement" sets the mode and the steps from the panel; its steps are the initial
-    "Steps")."""
+    refine: RefineConfig = VIEWER_REFINE
+    """Refinement settings ("Run refinement" takes the mode, steps, selection rule and hand-in-object weight from
+    the panel; these are their initial values)."""
     gif_frames: int = 24
     """Initial number of frames of "Export GIF"."""
     gif_size: int = 384
@@ -175,6 +178,7 @@ class ClientSession(GraspActions):
         p.gui_bundled.on_update(lambda _: self._button_task(p.gui_bundled, self._load_bundled))
         p.gui_upload.on_upload(lambda _: self._button_task(p.gui_upload, self._load_upload))
         p.gui_show_raw.on_update(lambda _: self._show_visibility())
+        p.gui_show_points.on_update(lambda _: self._show_visibility())
         p.gui_show_refined.on_update(lambda _: self._show_visibility())
         p.gui_translucent.on_update(lambda _: self._show_visibility())
         p.gui_run.on_click(lambda _: self._button_task(p.gui_run, self.run_refinement))
@@ -323,6 +327,7 @@ class ClientSession(GraspActions):
             opacity = scene.TRANSLUCENT_OPACITY if p.gui_translucent.value else None
             with self.atomic():
                 self.nodes.raw_hand.set_visible(bool(p.gui_show_raw.value))
+                self.nodes.contact_points.visible = bool(p.gui_show_points.value)
                 self.nodes.refined_hand.set_visible(bool(p.gui_show_refined.value) and self.refinement is not None)
                 self.nodes.raw_hand.set_opacity(opacity)
                 self.nodes.refined_hand.set_opacity(opacity)
@@ -335,6 +340,8 @@ class ClientSession(GraspActions):
         with self.lock:
             obj, frame, gen = self.obj, self.frame, self.generation
             mode, steps = self.panel.mode, int(self.panel.gui_steps.value)
+            selection = SELECTION_PRESETS[str(self.panel.gui_rule.value)][1]
+            w_hand = max(0.0, float(self.panel.gui_hand_weight.value))
         note = self.notify("Refinement", f"{mode}: 0/{steps}", loading=True)
         last = [time.monotonic()]
 
@@ -345,12 +352,13 @@ class ClientSession(GraspActions):
 
         params = HandParams.from_numpy(*(frame.params[k][None] for k in ("global_orient", "hand_pose", "transl")))
         try:
-            cfg = dataclasses.replace(self.cfg.refine, mode=mode, steps=steps)  # type: ignore[arg-type]
+            cfg = dataclasses.replace(self.cfg.refine, mode=mode, steps=steps, selection=selection,  # type: ignore
+                                      w_hand_sdf=w_hand)  # fmt: skip
             res = self.engine.refine(obj, frame.contact[None], params, record=True, cfg=cfg, on_step=on_step)
         finally:
             if note is not None:
                 note.remove()
-        view = refinement_view(self.engine, mode, res)
+        view = refinement_view(self.engine, mode, res, selection)
         with self.lock:
             if gen != self.generation:
                 self.notify("Refinement discarded", "the contact map changed while it ran; run it again")

@@ -1,6 +1,6 @@
 """Screenshot the c2g-viz page with the shipped weights in headless Chromium (for the README).
 
-    .venv/bin/python tools/screenshot_viewer.py --object mug --out docs/images/viewer.png
+    .venv/bin/python tools/screenshot_viewer.py --object mug --out docs/images/viewer.png   # the README's shot
 
 Needs Debian's chromium and the playwright Python package (no browser download).
 """
@@ -30,7 +30,7 @@ class Args:
     """Object to show."""
     out: Path = Path("docs/images/viewer.png")
     """Where to write the PNG."""
-    alpha: float = 1.0
+    alpha: float = 0.0
     """Position of the "A → B" slider in the shot."""
     width: int = 1280
     """Viewport width, pixels."""
@@ -38,6 +38,8 @@ class Args:
     """Viewport height, pixels."""
     check: bool = False
     """Press "Check grasp" before the shot (its figures show in a notification and in the "Check" folder)."""
+    refine: bool = True
+    """Run the panel's default refinement before the shot (the refined hand, its part states and the plots)."""
 
 
 def main(args: Args) -> None:
@@ -55,6 +57,8 @@ def main(args: Args) -> None:
         page.locator(f'[id="{session.panel.gui_alpha._impl.uuid}"]').wait_for(timeout=60_000)
         session.panel.gui_alpha.value = args.alpha
         session.worker.wait(60)
+        if args.refine:
+            session.run_refinement()
         if args.check:
             session.check_grasp()
         time.sleep(4.0)

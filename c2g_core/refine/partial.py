@@ -22,6 +22,7 @@ from jaxtyping import Float
 from torch import Tensor
 
 from c2g_core.geometry.contact import contact_cutoff
+from c2g_core.geometry.interior import compute_interior
 from c2g_core.geometry.neighbour_list import DEFAULT_SKIN_M, NeighbourList
 from c2g_core.geometry.sdf import SdfGrid
 from c2g_core.hand.model import HandModel
@@ -107,6 +108,7 @@ class RefineTrajectory:
     transl: np.ndarray  # (T+1, B, 3)
     part_counts: np.ndarray  # (T+1, B, 6) penetrating hand vertices per part (palm, thumb, ..., pinky)
     part_depth_m: np.ndarray  # (T+1, B, 6) deepest penetration per part, metres
+    part_points_inside: np.ndarray  # (T+1, B, 6) object points inside the hand per part (what L_ptr sees)
     active_blocks: np.ndarray  # (T+1, B, 7) blocks being optimised (see selection.BLOCK_NAMES)
     losses: dict[str, np.ndarray]  # name -> (T+1, B)
 
@@ -150,6 +152,19 @@ class _Searches:
 
     interior: NeighbourList | None = None
     contact: NeighbourList | None = None
+
+
+def points_inside_per_part(
+    points: Float[Tensor, "batch num_points 3"], hand_verts: Float[Tensor, "batch num_verts 3"], hand: HandModel,
+    cutoff_m: float | None,
+) -> Tensor:
+    """(B, 6) object points inside the hand, each counted for the part of its nearest hand vertex: the penetration
+    the loss L_ptr sees (the selection counts hand vertices inside the object instead)."""
+    with torch.no_grad():
+        res = compute_interior(points.float(), hand_verts.float(), hand_faces=hand.faces, cutoff_m=cutoff_m)
+        part = hand.parts.long()[res.idx]  # (B, N)
+        onehot = torch.nn.functional.one_hot(part, len(PART_NAMES)) * res.interior[..., None]
+        return onehot.sum(1)
 
 
 def _loss_terms(
@@ -243,7 +258,7 @@ def refine_grasp(
         pts = points.float()
         searches = _Searches(NeighbourList(pts, cfg.interior_cutoff_m, cfg.skin_m),
                              NeighbourList(pts, contact_cutoff(), cfg.skin_m))  # fmt: skip
-    rec: dict[str, list] = {k: [] for k in ("go", "hp", "tr", "counts", "depth", "blocks")}
+    rec: dict[str, list] = {k: [] for k in ("go", "hp", "tr", "counts", "depth", "inside", "blocks")}
     rec_losses: dict[str, list[np.ndarray]] = {}
 
     def _record(terms: dict[str, Tensor], verts: Tensor) -> None:
@@ -254,6 +269,7 @@ def refine_grasp(
             rec[key].append(value.detach().numpy().copy())
         rec["counts"].append(pen.counts.numpy())
         rec["depth"].append(pen.depth_m.numpy())
+        rec["inside"].append(points_inside_per_part(points, verts.detach(), hand, cfg.interior_cutoff_m).numpy())
         rec["blocks"].append(blocks.numpy().copy())
         for name, value in terms.items():
             rec_losses.setdefault(name, []).append(value.detach().numpy().copy())
@@ -294,6 +310,7 @@ def refine_grasp(
         traj = RefineTrajectory(
             global_orient=np.stack(rec["go"]), hand_pose=np.stack(rec["hp"]), transl=np.stack(rec["tr"]),
             part_counts=np.stack(rec["counts"]), part_depth_m=np.stack(rec["depth"]),
+            part_points_inside=np.stack(rec["inside"]),
             active_blocks=np.stack(rec["blocks"]), losses={k: np.stack(v) for k, v in rec_losses.items()},
         )  # fmt: skip
     return RefineResult(params=out, active_blocks=blocks, diverged=diverged, trajectory=traj)

@@ -88,16 +88,14 @@ def test_page_shows_the_mug_and_the_hand(viewer, tmp_path) -> None:
     img = canvas_shot(page, tmp_path / "page.png")
     h, s, v = hsv(img)
     skin = (h > 8) & (h < 40) & (s > 0.18) & (s < 0.65) & (v > 0.35)  # the GraspNet hand
-    grey = (s < 0.08) & (v > 0.3) & (v < 0.9)  # the object's surface
-    heat = (s > 0.5) & (v > 0.3) & ((h < 8) | (h > 340))  # contact ≈ 1 at α = 0 (red points)
+    heat = (s > 0.45) & (v > 0.3) & ((h < 40) | (h > 180))  # the object's surface in heat-map colours
     assert skin.sum() > 300, f"hand not visible ({skin.sum()} px)"
-    assert grey.sum() > 300, f"object not visible ({grey.sum()} px)"
-    assert heat.sum() > 50, f"contact points not visible ({heat.sum()} px)"
+    assert heat.sum() > 300, f"contact heat map on the object not visible ({heat.sum()} px)"
 
 
 def test_alpha_slider_changes_the_contact_colours(viewer) -> None:
     _, session, page = viewer
-    before_colors = np.array(session.nodes.contact_points.colors)
+    before_colors = np.array(session.nodes.contact_points.colors)  # updated with the surface, hidden or not
     before = canvas_shot(page)
     set_number(page, session.panel.gui_alpha, 1)
     wait_for(lambda: session.panel.gui_alpha.value == 1.0, what="the slider event")
@@ -146,7 +144,7 @@ def test_upload_replaces_the_object(viewer, tmp_path) -> None:
     page.set_input_files(f'[id="file_upload_{session.panel.gui_upload._impl.uuid}"]', str(path))
     wait_for(lambda: session.obj.name == "my_box", timeout=60, what="the uploaded object")
     np.testing.assert_allclose(session.obj.extents, (0.05, 0.07, 0.09), atol=1e-6)
-    assert len(np.asarray(session.nodes.object_mesh.vertices)) == len(session.obj.vertices)
+    assert len(session.nodes.object_heat.vertices) == len(session.obj.vertices)
 
 
 def test_export_gif_downloads_a_gif(viewer, tmp_path) -> None:

@@ -16,7 +16,8 @@ import viser
 
 from c2g_core.hand.topology import PART_NAMES
 from c2g_core.refine import RefineConfig
-from c2g_viz.colors import STATE_RGB, contact_to_rgb, part_states
+from c2g_viz import scene
+from c2g_viz.colors import STATE_LABELS, STATE_RGB, PointToVertexMap, contact_to_rgb, part_states
 from c2g_viz.panels import PanelDefaults
 from c2g_viz.refinement_view import BLOCK_NAMES
 from c2g_viz.scene import split_faces_by_part
@@ -177,10 +178,42 @@ def test_exports(session) -> None:
         assert len(hand.vertices) == session.engine.hand.num_verts
 
 
+def _surface(session) -> trimesh.Trimesh:
+    """The object surface the page shows, decoded from its GLB."""
+    return trimesh.load(io.BytesIO(session.nodes.object_mesh.glb_data), file_type="glb", force="mesh", process=False)
+
+
+def test_the_contact_map_is_drawn_on_the_surface_with_a_colour_bar(session) -> None:
+    pts = np.asarray(session.obj.points)
+    contact = (pts[:, 2] - pts[:, 2].min()) / np.ptp(pts[:, 2])  # 0 at the bottom, 1 at the top
+    scene.show_contact(session.nodes, contact)
+    want = contact_to_rgb(PointToVertexMap(session.obj.vertices, session.obj.points)(contact))
+    np.testing.assert_array_equal(np.asarray(_surface(session).visual.vertex_colors)[:, :3], want)
+    assert len(np.unique(want, axis=0)) > 20  # a smooth heat map over the vertices, not one colour
+    session.panel.gui_alpha.value = 1.0  # a slider move redraws the surface from the new map
+    session.update_latent()
+    want = contact_to_rgb(PointToVertexMap(session.obj.vertices, session.obj.points)(session.frame.contact))
+    np.testing.assert_array_equal(np.asarray(_surface(session).visual.vertex_colors)[:, :3], want)
+    # the points are a toggle, off by default, and smaller than their spacing
+    assert session.nodes.contact_points.visible is False
+    session.panel.gui_show_points.value = True
+    session._show_visibility()
+    assert session.nodes.contact_points.visible is True
+    spacing = np.sqrt(session.obj.trimesh().area / len(session.obj.points))
+    assert session.nodes.contact_points.point_size < spacing
+    # colour bar: the heat map's stops; legend: the three part-state colours
+    bar = session.panel.gui_colorbar.content
+    for value in (0.0, 0.5, 1.0):
+        assert "#%02x%02x%02x" % tuple(contact_to_rgb(np.array([value]))[0]) in bar
+    legend = session.panel.gui_legend.content
+    for state, rgb in STATE_RGB.items():
+        assert "#%02x%02x%02x" % rgb in legend and STATE_LABELS[state] in legend
+
+
 def test_bundled_dropdown_and_upload_replace_the_object(session) -> None:
     session.panel.gui_bundled.value = "cube"
     assert session.obj.name == "cube"
-    assert len(np.asarray(session.nodes.object_mesh.vertices)) == len(session.obj.vertices)
+    assert len(_surface(session).vertices) == len(session.obj.vertices)
     assert len(np.asarray(session.nodes.contact_points.points)) == len(session.obj.points)
     buf = io.BytesIO()
     trimesh.creation.icosphere(subdivisions=2, radius=0.04).export(buf, file_type="stl")
