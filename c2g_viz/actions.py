@@ -39,6 +39,10 @@ class GraspActions:
         """Vertices, parameters and a description of the shown hand: the refined one at the current iteration when
         it is shown, else GraspNet's. Call under the lock."""
         view, t = self.refinement, self.iteration
+        if self.results is not None and self.panel.gui_show_result is not None and self.panel.gui_show_result.value:
+            assert self.panel.gui_result is not None
+            k = int(self.panel.gui_result.value)
+            return self.results.hand_verts[k], {}, {"stage": "result", "grasp": k}
         if view is not None and bool(self.panel.gui_show_refined.value):
             info: dict[str, Any] = {"stage": "refined", "mode": view.mode, "iteration": t}
             return view.vertices[t], {k: v[t] for k, v in view.params.items()}, info
@@ -63,12 +67,14 @@ class GraspActions:
             key = self._shown_key()
         note = self.notify("Check grasp", "simulating in pybullet", loading=True)
         try:
-            checks = check_grasps(obj, verts[None], self.engine.hand.faces.numpy())
+            faces = self.results.hand_faces if info["stage"] == "result" else self.engine.hand.faces.numpy()
+            checks = check_grasps(obj, verts[None], faces)
         finally:
             if note is not None:
                 note.remove()
-        which = ("GraspNet hand" if info["stage"] == "graspnet"
-                 else f"refined hand ({info['mode']}, iteration {info['iteration']})")  # fmt: skip
+        which = ("GraspNet hand" if info["stage"] == "graspnet" else f"grasp {info['grasp']} of the folder"
+                 if info["stage"] == "result" else f"refined hand ({info['mode']}, iteration {info['iteration']})")
+        # fmt: skip
         text = (f"**{which}**  \n{checks.describe(0)}  \n*Holds: Vol < 5 cm³ and SD < 2 cm (the paper's rule, one "
                 f"simulation); robustly when it also holds in at least {checks.min_hold_rate:.0%} of the "
                 f"{checks.runs} perturbed simulations.*")  # fmt: skip

@@ -12,6 +12,7 @@ import viser
 from c2g_core.geometry import ObjectMesh, list_bundled_objects
 from c2g_core.pipeline import GraspEngine
 from c2g_viz.panels import PanelDefaults
+from c2g_viz.results import GeneratedGrasps
 from c2g_viz.session import ClientSession, SessionConfig
 
 log = logging.getLogger(__name__)
@@ -33,15 +34,17 @@ class ViewerApp:
         cfg: Session settings.
         defaults: Initial control values (seeds, steps, frames).
         shadows: Let the default lights cast shadows (slow in software-GL browsers).
+        results: The grasps of a `c2g generate` folder to show (``c2g-viz --grasps``); ``obj`` is its object.
     """
 
     def __init__(
         self, server: viser.ViserServer, engine: GraspEngine, obj: ObjectMesh, object_label: str,
         cfg: SessionConfig | None = None, *, seed_a: int = 0, seed_b: int = 1, shadows: bool = True,
-        object_source: str | None = None,
+        object_source: str | None = None, results: GeneratedGrasps | None = None,
     ) -> None:  # fmt: skip
         cfg = cfg if cfg is not None else SessionConfig()
         self.server, self.engine, self.obj, self.cfg = server, engine, obj, cfg
+        self.results = results
         self.sources = bundled_labels()
         if object_source is not None:
             self.sources[object_label] = object_source
@@ -64,7 +67,8 @@ class ViewerApp:
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
         try:
-            session = ClientSession(self.engine, client, self.obj, self.defaults, self.cfg, sources=self.sources)
+            session = ClientSession(self.engine, client, self.obj, self.defaults, self.cfg, sources=self.sources,
+                                    results=self.results)  # fmt: skip
         except Exception:
             log.exception("could not set up the page for client %d", client.client_id)
             client.add_notification("c2g-viz error", "could not build the page; see the server log", color="red")

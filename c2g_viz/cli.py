@@ -43,6 +43,9 @@ class VizConfig:
     """Latent interpolation of --export-gif."""
     export_gif: Path | None = None
     """Write the A → B interpolation to this GIF and exit (offscreen: no server, no browser)."""
+    grasps: Path | None = None
+    """Open a folder `c2g generate --out` wrote: its object.obj (instead of --object), each grasp of grasps.npz with
+    its metrics from summary.json, and Check grasp on each."""
     frames: int = 24
     """Frames of the exported GIF (--export-gif and the "Export GIF" button)."""
     size: int = 512
@@ -108,16 +111,24 @@ def serve(cfg: VizConfig) -> None:
     if cfg.host not in LOOPBACK:
         log.warning("c2g-viz: listening on %s: anyone who can reach this machine can open the viewer and upload "
                     "meshes to it", cfg.host)  # fmt: skip
-    obj, engine = _load_object(cfg), _load_engine(cfg)
-    path = resolve_object_path(cfg.object)
-    labels = bundled_labels()
-    label = next((k for k, v in labels.items() if v == path.name and path.parent.name == "objects"), path.stem)
+    results = None
+    if cfg.grasps is not None:
+        from c2g_viz.results import load_generated  # noqa: PLC0415
+
+        results = load_generated(cfg.grasps, num_points=cfg.engine.num_points)
+        obj, engine, path = results.obj, _load_engine(cfg), cfg.grasps / "object.obj"
+        label = f"{cfg.grasps.name}/object.obj"
+    else:
+        obj, engine = _load_object(cfg), _load_engine(cfg)
+        path = resolve_object_path(cfg.object)
+        labels = bundled_labels()
+        label = next((k for k, v in labels.items() if v == path.name and path.parent.name == "objects"), path.stem)
     scfg = SessionConfig(refine=cfg.refine, gif_frames=cfg.frames, gif_size=min(cfg.size, 512),
                          gif_backend=cfg.renderer, max_upload_bytes=int(cfg.max_upload_mb * 1e6),
                          num_points=cfg.engine.num_points)  # fmt: skip
     server = viser.ViserServer(host=cfg.host, port=cfg.port, label="c2g-viz", verbose=False)
     ViewerApp(server, engine, obj, label, scfg, seed_a=cfg.seed_a, seed_b=cfg.seed_b, shadows=cfg.shadows,
-              object_source=str(path))  # fmt: skip
+              object_source=str(path), results=results)  # fmt: skip
     shown = "127.0.0.1" if cfg.host in ("0.0.0.0", "::") else cfg.host
     print(f"c2g-viz: open http://{shown}:{server.get_port()}/ in a browser (Ctrl-C to stop)", flush=True)
     try:

@@ -72,6 +72,9 @@ class ControlPanel:
     gui_gif_frames: viser.GuiNumberHandle
     gui_export_gif: viser.GuiButtonHandle
     gui_export_grasp: viser.GuiButtonHandle
+    gui_result: viser.GuiSliderHandle | None = None
+    gui_show_result: viser.GuiCheckboxHandle | None = None
+    gui_result_info: viser.GuiMarkdownHandle | None = None
 
     @property
     def mode(self) -> str:
@@ -97,8 +100,18 @@ def make_loss_plot(gui: viser.GuiApi, names: tuple[str, ...]) -> viser.GuiUplotH
     return _empty_plot(gui, "Loss terms", names, _LOSS_STROKES, y_label="log10 loss")
 
 
-def make_control_panel(gui: viser.GuiApi, d: PanelDefaults) -> ControlPanel:
-    """Build the folders "Object", "Contact latent", "Grasp", "Refinement", "Check" and "Export"."""
+def make_control_panel(gui: viser.GuiApi, d: PanelDefaults, num_results: int = 0) -> ControlPanel:
+    """Build the folders "Object", "Contact latent", "Grasp", "Refinement", "Check" and "Export", and "Results"
+    first when a `c2g generate` folder was opened (``num_results`` grasps)."""
+    gui_result = gui_show_result = gui_result_info = None
+    if num_results:
+        with gui.add_folder("Results"):
+            gui_result = gui.add_slider("Result grasp", min=0, max=max(1, num_results - 1), step=1, initial_value=0,
+                                        disabled=num_results == 1)  # fmt: skip
+            gui_show_result = gui.add_checkbox("Show result", initial_value=True,
+                                               hint="Draw the chosen grasp of the folder (green); Check grasp "
+                                                    "measures it while it is shown")  # fmt: skip
+            gui_result_info = gui.add_markdown("")
     with gui.add_folder("Object"):
         options = d.bundled_objects if d.object_name in d.bundled_objects else (d.object_name, *d.bundled_objects)
         gui_bundled = gui.add_dropdown("Bundled object", options=options, initial_value=d.object_name)

@@ -125,6 +125,16 @@ def _add_hand(scene: viser.SceneApi, root: str, vertices: np.ndarray, part_faces
     ])  # fmt: skip
 
 
+RESULT_HAND_RGB = (110, 200, 130)
+"""A grasp read from a `c2g generate` folder."""
+
+
+def add_result_hand(scene: viser.SceneApi, vertices: np.ndarray, faces: np.ndarray) -> viser.MeshHandle:
+    """The ``--grasps`` hand (its own faces: the folder's hand may not be the engine's)."""
+    return scene.add_mesh_simple("/grasp/result", np.asarray(vertices, np.float32), np.asarray(faces),
+                                 color=RESULT_HAND_RGB)  # fmt: skip
+
+
 def create_scene(
     scene: viser.SceneApi, obj: ObjectMesh, hand_vertices: np.ndarray, part_faces: list[np.ndarray]
 ) -> SceneNodes:

@@ -35,6 +35,7 @@ from c2g_viz.colors import REFINED_HAND_RGB, STATE_RGB, part_states
 from c2g_viz.panels import ControlPanel, PanelDefaults, make_control_panel, make_loss_plot
 from c2g_viz.refinement_view import BLOCK_NAMES, VIEWER_REFINE, RefinementView, parts_text, refinement_view
 from c2g_viz.render import Backend
+from c2g_viz.results import GeneratedGrasps
 from c2g_viz.uploads import UploadError, load_uploaded_object
 from c2g_viz.worker import LatestWorker
 
@@ -99,10 +100,12 @@ class ClientSession(GraspActions):
         defaults: Initial control values.
         cfg: Settings.
         sources: What each "Bundled object" label loads (a path or bundled name); a label maps to itself otherwise.
+        results: A `c2g generate` folder's grasps (``c2g-viz --grasps``): a "Results" folder shows each of them.
     """
 
     def __init__(self, engine: GraspEngine, target: Any, obj: ObjectMesh, defaults: PanelDefaults,
-                 cfg: SessionConfig | None = None, sources: dict[str, str] | None = None) -> None:  # fmt: skip
+                 cfg: SessionConfig | None = None, sources: dict[str, str] | None = None,
+                 results: GeneratedGrasps | None = None) -> None:  # fmt: skip
         cfg = cfg if cfg is not None else SessionConfig()
         self.engine, self.target, self.cfg = engine, target, cfg
         self.client: viser.ClientHandle | None = target if isinstance(target, viser.ClientHandle) else None
@@ -124,10 +127,14 @@ class ClientSession(GraspActions):
         self.refinements = 0  # bumped whenever a refinement is installed
         self.iteration = 0
         self.part_faces = scene.split_faces_by_part(engine.hand.faces.numpy(), engine.hand.parts.numpy())
-        self.panel: ControlPanel = make_control_panel(target.gui, defaults)
+        self.results = results
+        self.panel: ControlPanel = make_control_panel(target.gui, defaults, num_results=len(results or ()))
         self.frame = self._compute(0.0, "linear")
         self.nodes = scene.create_scene(target.scene, obj, self.frame.vertices, self.part_faces)
         self._apply_frame(self.frame)
+        if results is not None:
+            self.result_nodes = scene.add_result_hand(target.scene, results.hand_verts[0], results.hand_faces)
+            self.show_result()
         self._show_object_info()
         self._fit_camera()
         self._loss_names: tuple[str, ...] = ("total",)
@@ -189,6 +196,9 @@ class ClientSession(GraspActions):
         p.gui_export_grasp.on_click(lambda _: self._button_task(p.gui_export_grasp, self.export_grasp))
         p.gui_check.on_click(lambda _: self._button_task(p.gui_check, self.check_grasp))
         p.gui_reset_view.on_click(lambda _: self._fit_camera())
+        if p.gui_result is not None and p.gui_show_result is not None:
+            p.gui_result.on_update(lambda _: self.show_result())
+            p.gui_show_result.on_update(lambda _: self.show_result())
 
     # ------------------------------------------------------------------ object
     def _fit_camera(self) -> None:
@@ -321,6 +331,19 @@ class ClientSession(GraspActions):
         self.worker.submit(self.update_latent)
 
     # ------------------------------------------------------------------ grasp display
+    def show_result(self) -> None:
+        """Show the chosen grasp of the `c2g generate` folder (``--grasps``) with its metrics."""
+        if self.results is None or self.panel.gui_result is None or self.panel.gui_show_result is None:
+            return
+        with self.lock:
+            k = int(np.clip(int(self.panel.gui_result.value), 0, len(self.results) - 1))
+            with self.atomic():
+                self.result_nodes.vertices = self.results.hand_verts[k]
+                self.result_nodes.visible = bool(self.panel.gui_show_result.value)
+                assert self.panel.gui_result_info is not None
+                self.panel.gui_result_info.content = self.results.describe(k)
+                self._refresh_check()
+
     def _show_visibility(self) -> None:
         with self.lock:
             p = self.panel
