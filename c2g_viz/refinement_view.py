@@ -17,8 +17,9 @@ VIEWER_REFINE = RefineConfig(w_hand_sdf=10.0)
 """The explorer's refinement defaults: the paper's, plus hand vertices inside the object weighted 10. The paper's
 L_ptr counts object points inside the hand, so a fingertip poking into the object between sampled points gives it no
 gradient and PAP frees the finger without moving it (the default demo: index and middle stay at 21 and 35 vertices
-in). With the extra term the index leaves (docs/viewer.md). `c2g generate` keeps the paper's loss (0); set the
-"Hand-in-object weight" to 0 in the panel, or pass --refine.w-hand-sdf 0, for the paper's."""
+in). With the extra term the index leaves and the count falls to 35 (tests/viz/test_browser_demo.py). The middle
+finger stays in: 200 steps of its own joints do not pull it out (the panel's table shows it). `c2g generate` keeps
+the paper's loss (0); set the "Hand-in-object weight" to 0 in the panel, or --refine.w-hand-sdf 0, for the paper's."""
 
 BLOCK_NAMES: tuple[str, ...] = ("global_orient", "transl", *(PART_NAMES[p] for p in FINGER_PARTS))
 """Refinement parameter blocks, in the order of ``RefineTrajectory.active_blocks``."""
