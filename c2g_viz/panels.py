@@ -58,6 +58,8 @@ class ControlPanel:
     gui_mode: viser.GuiDropdownHandle
     gui_steps: viser.GuiNumberHandle
     gui_rule: viser.GuiDropdownHandle
+    gui_finger_min: viser.GuiNumberHandle
+    gui_palm_min: viser.GuiNumberHandle
     gui_hand_weight: viser.GuiNumberHandle
     gui_run: viser.GuiButtonHandle
     gui_iteration: viser.GuiSliderHandle
@@ -145,6 +147,13 @@ def make_control_panel(gui: viser.GuiApi, d: PanelDefaults, num_results: int = 0
         gui_rule = gui.add_dropdown("Selection rule", options=tuple(SELECTION_PRESETS),
                                     initial_value=d.selection_rule,
                                     hint=" · ".join(f"{k}: {v[0]}" for k, v in SELECTION_PRESETS.items()))
+        rule = SELECTION_PRESETS[d.selection_rule][1]
+        gui_finger_min = gui.add_number("Finger threshold", initial_value=rule.finger_min, min=1, max=2000, step=1,
+                                        hint="PAP frees a finger with at least this many vertices inside the object "
+                                             "(set by the rule; edit to try others)")  # fmt: skip
+        gui_palm_min = gui.add_number("Palm threshold", initial_value=rule.palm_min, min=1, max=2000, step=1,
+                                      hint="PAP frees every block when at least this many palm vertices are inside "
+                                           "the object")  # fmt: skip
         gui_hand_weight = gui.add_number("Hand-in-object weight", initial_value=d.hand_in_object_weight, min=0.0,
                                          max=1000.0, step=1.0,
                                          hint="Weight of the hand vertices inside the object (not in the paper's "

@@ -196,6 +196,7 @@ class ClientSession(GraspActions):
         p.gui_export_grasp.on_click(lambda _: self._button_task(p.gui_export_grasp, self.export_grasp))
         p.gui_check.on_click(lambda _: self._button_task(p.gui_check, self.check_grasp))
         p.gui_reset_view.on_click(lambda _: self._fit_camera())
+        p.gui_rule.on_update(lambda _: self._show_rule())
         if p.gui_result is not None and p.gui_show_result is not None:
             p.gui_result.on_update(lambda _: self.show_result())
             p.gui_show_result.on_update(lambda _: self.show_result())
@@ -330,6 +331,12 @@ class ClientSession(GraspActions):
             self.cache.clear()
         self.worker.submit(self.update_latent)
 
+    def _show_rule(self) -> None:
+        """A new selection rule: its thresholds into the editable fields."""
+        rule = SELECTION_PRESETS[str(self.panel.gui_rule.value)][1]
+        self.panel.gui_finger_min.value = rule.finger_min
+        self.panel.gui_palm_min.value = rule.palm_min
+
     # ------------------------------------------------------------------ grasp display
     def show_result(self) -> None:
         """Show the chosen grasp of the `c2g generate` folder (``--grasps``) with its metrics."""
@@ -363,7 +370,9 @@ class ClientSession(GraspActions):
         with self.lock:
             obj, frame, gen = self.obj, self.frame, self.generation
             mode, steps = self.panel.mode, int(self.panel.gui_steps.value)
-            selection = SELECTION_PRESETS[str(self.panel.gui_rule.value)][1]
+            selection = dataclasses.replace(SELECTION_PRESETS[str(self.panel.gui_rule.value)][1],
+                                            finger_min=max(1, int(self.panel.gui_finger_min.value)),
+                                            palm_min=max(1, int(self.panel.gui_palm_min.value)))  # fmt: skip
             w_hand = max(0.0, float(self.panel.gui_hand_weight.value))
         note = self.notify("Refinement", f"{mode}: 0/{steps}", loading=True)
         last = [time.monotonic()]

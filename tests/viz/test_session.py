@@ -291,3 +291,18 @@ def test_an_upload_in_millimetres_asks_for_its_units_and_loads_with_them(session
     obj, _ = load_uploaded_object("ball.stl", buf.getvalue(), max_bytes=10**7, num_points=256, units="mm")
     assert np.max(obj.extents) == pytest.approx(0.08, rel=0.02)
     assert "auto" in session.panel.gui_upload_units.options and session.panel.gui_upload_units.value == "auto"
+
+
+def test_the_selection_rule_and_its_thresholds_drive_pap(session) -> None:
+    p = session.panel
+    p.gui_rule.value = "official"
+    assert (p.gui_finger_min.value, p.gui_palm_min.value) == (10, 70)  # the official code's thresholds
+    p.gui_rule.value = "paper"
+    assert (p.gui_finger_min.value, p.gui_palm_min.value) == (1, 1)
+    p.gui_finger_min.value = p.gui_palm_min.value = 2000  # no part has that many vertices inside: nothing is freed
+    session.run_refinement()
+    view = session.refinement
+    assert view is not None and (view.selection.finger_min, view.selection.palm_min) == (2000, 2000)
+    assert not view.active_blocks[0].any()
+    text = p.gui_parts_text.content
+    assert "< finger_min 2000" in text and "< palm_min 2000" in text and "| why |" in text
