@@ -62,6 +62,7 @@ class ControlPanel:
     gui_palm_min: viser.GuiNumberHandle
     gui_hand_weight: viser.GuiNumberHandle
     gui_run: viser.GuiButtonHandle
+    gui_compare: viser.GuiButtonHandle
     gui_iteration: viser.GuiSliderHandle
     gui_play: viser.GuiButtonHandle
     gui_highlight: viser.GuiCheckboxHandle
@@ -159,6 +160,9 @@ def make_control_panel(gui: viser.GuiApi, d: PanelDefaults, num_results: int = 0
                                          hint="Weight of the hand vertices inside the object (not in the paper's "
                                               "loss; 0 = the paper's, as c2g generate)")  # fmt: skip
         gui_run = gui.add_button("Run refinement", icon=viser.Icon.PLAYER_TRACK_NEXT)
+        gui_compare = gui.add_button("Compare PAP and global", icon=viser.Icon.ARROWS_DIFF,
+                                     hint="Refine the same hand with PAP and with global optimisation; Iteration "
+                                          "scrubs both (global: the lilac hand)")  # fmt: skip
         gui_iteration = gui.add_slider("Iteration", min=0, max=max(1, d.refine_steps), step=1, initial_value=0,
                                        disabled=True)  # fmt: skip
         gui_play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, disabled=True)

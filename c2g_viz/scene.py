@@ -74,6 +74,7 @@ class SceneNodes:
     raw_hand: HandNodes
     refined_hand: HandNodes
     object_heat: "ObjectHeat"
+    compare_hand: viser.MeshHandle
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,6 +126,8 @@ def _add_hand(scene: viser.SceneApi, root: str, vertices: np.ndarray, part_faces
     ])  # fmt: skip
 
 
+COMPARE_HAND_RGB = (185, 150, 225)
+"""The global optimisation of "Compare" (lilac)."""
 RESULT_HAND_RGB = (110, 200, 130)
 """A grasp read from a `c2g generate` folder."""
 
@@ -143,7 +146,9 @@ def create_scene(
     raw = _add_hand(scene, "/grasp/raw", hand_vertices, part_faces, RAW_HAND_RGB)
     refined = _add_hand(scene, "/grasp/refined", hand_vertices, part_faces, REFINED_HAND_RGB)
     refined.set_visible(False)
-    return SceneNodes(mesh, pc, raw, refined, heat)
+    compare = scene.add_mesh_simple("/grasp/compare", np.asarray(hand_vertices, np.float32),
+                                    np.concatenate(part_faces), color=COMPARE_HAND_RGB, visible=False)  # fmt: skip
+    return SceneNodes(mesh, pc, raw, refined, heat, compare)
 
 
 def replace_object(scene: viser.SceneApi, nodes: SceneNodes, obj: ObjectMesh) -> None:

@@ -124,6 +124,7 @@ class ClientSession(GraspActions):
         self.cache: dict[tuple[str, int], GraspFrame] = {}
         self.generation = 0  # bumped whenever the contact map changes
         self.refinement: RefinementView | None = None
+        self.comparison: RefinementView | None = None  # global optimisation of the same hand ("Compare")
         self.refinements = 0  # bumped whenever a refinement is installed
         self.iteration = 0
         self.part_faces = scene.split_faces_by_part(engine.hand.faces.numpy(), engine.hand.parts.numpy())
@@ -189,6 +190,7 @@ class ClientSession(GraspActions):
         p.gui_show_refined.on_update(lambda _: self._show_visibility())
         p.gui_translucent.on_update(lambda _: self._show_visibility())
         p.gui_run.on_click(lambda _: self._button_task(p.gui_run, self.run_refinement))
+        p.gui_compare.on_click(lambda _: self._button_task(p.gui_compare, lambda: self.run_refinement(compare=True)))
         p.gui_iteration.on_update(lambda _: self.show_iteration())
         p.gui_highlight.on_update(lambda _: self.show_iteration())
         p.gui_play.on_click(lambda _: self.toggle_play())
@@ -283,7 +285,7 @@ class ClientSession(GraspActions):
         scene.show_contact(self.nodes, frame.contact)
         self.nodes.raw_hand.set_vertices(frame.vertices)
         if self.refinement is not None:
-            self.refinement = None  # it belonged to the previous contact map
+            self.refinement = self.comparison = None  # they belonged to the previous contact map
             self.panel.gui_iteration.disabled = True
             self.panel.gui_play.disabled = True
             self.panel.gui_parts_text.content = "*The contact map changed: run the refinement again.*"
@@ -359,17 +361,18 @@ class ClientSession(GraspActions):
                 self.nodes.raw_hand.set_visible(bool(p.gui_show_raw.value))
                 self.nodes.contact_points.visible = bool(p.gui_show_points.value)
                 self.nodes.refined_hand.set_visible(bool(p.gui_show_refined.value) and self.refinement is not None)
+                self.nodes.compare_hand.visible = bool(p.gui_show_refined.value) and self.comparison is not None
                 self.nodes.raw_hand.set_opacity(opacity)
                 self.nodes.refined_hand.set_opacity(opacity)
                 self._refresh_check()
 
     # ------------------------------------------------------------------ refinement
-    def run_refinement(self) -> None:
-        """Refine the current GraspNet hand with the chosen "Mode", recording every iteration."""
-        self._play_stop.set()
+    def _refine(self, mode: str) -> tuple[RefinementView, bool, int] | None:
+        """Refine the current GraspNet hand in ``mode`` with the panel's settings, recording every iteration.
+        Returns the view, whether it diverged and the contact generation it belongs to."""
         with self.lock:
             obj, frame, gen = self.obj, self.frame, self.generation
-            mode, steps = self.panel.mode, int(self.panel.gui_steps.value)
+            steps = int(self.panel.gui_steps.value)
             selection = dataclasses.replace(SELECTION_PRESETS[str(self.panel.gui_rule.value)][1],
                                             finger_min=max(1, int(self.panel.gui_finger_min.value)),
                                             palm_min=max(1, int(self.panel.gui_palm_min.value)))  # fmt: skip
@@ -390,12 +393,21 @@ class ClientSession(GraspActions):
         finally:
             if note is not None:
                 note.remove()
-        view = refinement_view(self.engine, mode, res, selection)
+        return refinement_view(self.engine, mode, res, selection), bool(np.asarray(res.diverged).any()), gen
+
+    def run_refinement(self, compare: bool = False) -> None:
+        """Refine the current GraspNet hand with the chosen "Mode" (``compare``: PAP, then global optimisation of
+        the same hand, scrubbed together by "Iteration")."""
+        self._play_stop.set()
+        modes = ("pap", "global") if compare else (self.panel.mode,)
+        views = [self._refine(m) for m in modes]
+        view, diverged, gen = views[0]
         with self.lock:
-            if gen != self.generation:
+            if any(g != self.generation for _, _, g in views):
                 self.notify("Refinement discarded", "the contact map changed while it ran; run it again")
                 return
             self.refinement = view
+            self.comparison = views[1][0] if compare else None
             self.refinements += 1
             p = self.panel
             with self.atomic():
@@ -406,8 +418,8 @@ class ClientSession(GraspActions):
             self._show_visibility()
             p.gui_iteration.value = view.num_steps  # fires show_iteration
             self.show_iteration()
-        diverged = bool(np.asarray(res.diverged).any())
-        self.notify("Refinement done", f"{mode}, {view.num_steps} iterations" + (" (diverged: reset)" if diverged
+        what = "PAP and global" if compare else view.mode
+        self.notify("Refinement done", f"{what}, {view.num_steps} iterations" + (" (diverged: reset)" if diverged
                                                                                   else ""))  # fmt: skip
 
     def _update_plots(self, view: RefinementView) -> None:
@@ -443,7 +455,15 @@ class ClientSession(GraspActions):
                     self.nodes.refined_hand.set_colors([STATE_RGB[s] for s in states])
                 else:
                     self.nodes.refined_hand.set_colors([REFINED_HAND_RGB] * len(PART_NAMES))
-                self.panel.gui_parts_text.content = parts_text(view, t, states)
+                text = parts_text(view, t, states)
+                other = self.comparison
+                if other is not None:
+                    u = min(t, other.num_steps)
+                    self.nodes.compare_hand.vertices = other.vertices[u]
+                    pap, glob = int(view.part_counts[t].sum()), int(other.part_counts[u].sum())
+                    text = (f"**Compare at iteration {t}:** vertices in the object: PAP {pap} · global {glob} (the "
+                            "lilac hand)\n\n" + text)
+                self.panel.gui_parts_text.content = text
                 self._refresh_check()
 
     def toggle_play(self, fps: float = 25.0) -> None:

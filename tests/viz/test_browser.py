@@ -156,3 +156,26 @@ def test_export_gif_downloads_a_gif(viewer, tmp_path) -> None:
     assert dl.value.suggested_filename.endswith(".gif")
     frames = iio.imread(out, index=None)
     assert frames.shape[0] == 5 and frames.shape[1:3] == (96, 96)
+
+
+def test_compare_scrubs_pap_and_global_with_one_slider(viewer) -> None:
+    _, session, page = viewer
+    page.locator(f'[id="{session.panel.gui_compare._impl.uuid}"]').click()
+    wait_for(lambda: session.comparison is not None, timeout=180, what="the comparison")
+    wait_for(lambda: session.iteration == session.refinement.num_steps, what="the last iteration")
+    pap, glob = session.refinement, session.comparison
+    assert (pap.mode, glob.mode) == ("pap", "global") and session.nodes.compare_hand.visible
+    np.testing.assert_allclose(session.nodes.compare_hand.vertices, glob.vertices[-1], atol=1e-6)
+    end = time.monotonic() + 60.0
+    while session.iteration != 0:  # the slider's new range reaches the page a moment after the result
+        if time.monotonic() > end:
+            raise TimeoutError("timed out waiting for the iteration slider")
+        set_number(page, session.panel.gui_iteration, 0)
+        try:
+            wait_for(lambda: session.iteration == 0, timeout=3.0, what="the iteration slider")
+        except TimeoutError:
+            continue
+    with session.lock:
+        np.testing.assert_allclose(session.nodes.compare_hand.vertices, glob.vertices[0], atol=1e-6)
+        np.testing.assert_allclose(session.nodes.refined_hand.vertices, pap.vertices[0], atol=1e-6)
+        assert "Compare at iteration 0" in session.panel.gui_parts_text.content
