@@ -1,6 +1,6 @@
 """Screenshot the c2g-viz page with the shipped weights in headless Chromium (for the README).
 
-    .venv/bin/python tools/screenshot_viewer.py --object mug --out docs/images/viewer.png   # the README's shot
+    .venv/bin/python tools/screenshot_viewer.py --compare --height 1500 --out docs/images/viewer.png   # the README shot
 
 Needs Debian's chromium and the playwright Python package (no browser download).
 """
@@ -40,6 +40,10 @@ class Args:
     """Press "Check grasp" before the shot (its figures show in a notification and in the "Check" folder)."""
     refine: bool = True
     """Run the panel's default refinement before the shot (the refined hand, its part states and the plots)."""
+    compare: bool = False
+    """Press "Compare PAP and global" instead (both hands at the last iteration)."""
+    iteration: int | None = None
+    """Iteration to show (None: the last)."""
 
 
 def main(args: Args) -> None:
@@ -57,8 +61,10 @@ def main(args: Args) -> None:
         page.locator(f'[id="{session.panel.gui_alpha._impl.uuid}"]').wait_for(timeout=60_000)
         session.panel.gui_alpha.value = args.alpha
         session.worker.wait(60)
-        if args.refine:
-            session.run_refinement()
+        if args.refine or args.compare:
+            session.run_refinement(compare=args.compare)
+        if args.iteration is not None:
+            session.panel.gui_iteration.value = args.iteration
         if args.check:
             session.check_grasp()
         time.sleep(4.0)
