@@ -34,6 +34,35 @@ log = logging.getLogger(__name__)
 
 CHECKPOINT_FILES = {"contact": "contact_cvae.safetensors", "grasp": "graspnet.safetensors",
                     "param2mesh": "param2mesh.safetensors"}  # fmt: skip
+LATENT_DIRECTIONS_FILE = "contact_latent_directions.safetensors"
+"""Principal directions of the ContactCVAE's posterior means over training maps (``tools/latent_directions.py``)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class LatentDirections:
+    """Principal directions of the latent codes of training contact maps: ``mean + Σ_i s_i · std_i · directions_i``
+    moves a code ``s_i`` standard deviations along direction ``i``."""
+
+    mean: np.ndarray  # (D,)
+    directions: np.ndarray  # (k, D), unit rows
+    std: np.ndarray  # (k,)
+
+    def offset(self, steps: np.ndarray) -> np.ndarray:
+        """(D,) latent offset for ``steps`` (k,) standard deviations along each direction."""
+        s = np.asarray(steps, np.float64)[: len(self.std)]
+        return (s * self.std[: len(s)]) @ self.directions[: len(s)]
+
+
+def load_latent_directions(checkpoint_dir: str | Path | None = None) -> LatentDirections | None:
+    """The shipped (or ``checkpoint_dir``'s) latent directions, or None when the file is absent."""
+    from safetensors.numpy import load_file
+
+    path = Path(checkpoint_dir if checkpoint_dir is not None else DEFAULT_CHECKPOINT_DIR) / LATENT_DIRECTIONS_FILE
+    if not path.is_file():
+        return None
+    t = load_file(str(path))
+    return LatentDirections(t["mean"].astype(np.float64), t["directions"].astype(np.float64),
+                            t["std"].astype(np.float64))  # fmt: skip
 
 
 @dataclasses.dataclass
@@ -128,13 +157,15 @@ class GraspEngine:
 
     def __init__(
         self, hand: HandModel, cvae: ContactCVAE, graspnet: GraspNet, param2mesh: Param2Mesh | None = None,
-        *, sdf_resolution: int = 64, max_cached_objects: int = 16,
+        *, sdf_resolution: int = 64, max_cached_objects: int = 16, latent_directions: LatentDirections | None = None,
     ) -> None:  # fmt: skip
         self.hand = hand.eval()
         self.cvae = cvae.eval()
         self.graspnet = graspnet.eval()
         self.param2mesh = param2mesh.eval() if param2mesh is not None else None
         self.sdf_resolution = sdf_resolution
+        self.latent_directions = latent_directions
+        """Principal directions of the training maps' latent codes (shipped beside the weights; None if absent)."""
         self._cache: OrderedDict[int, tuple[ObjectMesh, _ObjectCache]] = OrderedDict()
         self._max_cached = max_cached_objects
         self.lock = threading.RLock()
@@ -163,7 +194,8 @@ class GraspEngine:
         p2m_path = directory / CHECKPOINT_FILES["param2mesh"]
         p2m = load_model(p2m_path, hand=hand) if p2m_path.is_file() else None
         assert isinstance(cvae, ContactCVAE) and isinstance(grasp, GraspNet)
-        return cls(hand, cvae, grasp, p2m if isinstance(p2m, Param2Mesh) else None)
+        return cls(hand, cvae, grasp, p2m if isinstance(p2m, Param2Mesh) else None,
+                   latent_directions=load_latent_directions(directory))
 
     # ------------------------------------------------------------------ per-object data
     def _prepare(self, obj: ObjectMesh) -> _ObjectCache:

@@ -75,6 +75,7 @@ class ControlPanel:
     gui_gif_frames: viser.GuiNumberHandle
     gui_export_gif: viser.GuiButtonHandle
     gui_export_grasp: viser.GuiButtonHandle
+    gui_directions: tuple[viser.GuiSliderHandle, ...] = ()
     gui_result: viser.GuiSliderHandle | None = None
     gui_show_result: viser.GuiCheckboxHandle | None = None
     gui_result_info: viser.GuiMarkdownHandle | None = None
@@ -103,7 +104,8 @@ def make_loss_plot(gui: viser.GuiApi, names: tuple[str, ...]) -> viser.GuiUplotH
     return _empty_plot(gui, "Loss terms", names, _LOSS_STROKES, y_label="log10 loss")
 
 
-def make_control_panel(gui: viser.GuiApi, d: PanelDefaults, num_results: int = 0) -> ControlPanel:
+def make_control_panel(gui: viser.GuiApi, d: PanelDefaults, num_results: int = 0, num_directions: int = 0
+                       ) -> ControlPanel:  # fmt: skip
     """Build the folders "Object", "Contact latent", "Grasp", "Refinement", "Check" and "Export", and "Results"
     first when a `c2g generate` folder was opened (``num_results`` grasps)."""
     gui_result = gui_show_result = gui_result_info = None
@@ -133,6 +135,12 @@ def make_control_panel(gui: viser.GuiApi, d: PanelDefaults, num_results: int = 0
         gui_seed_b = gui.add_number("Seed B", initial_value=d.seed_b, step=1)
         gui_alpha = gui.add_slider("A → B", min=0.0, max=1.0, step=0.01, initial_value=0.0)
         gui_interp = gui.add_dropdown("Interpolation", options=("linear", "slerp"), initial_value="linear")
+        gui_directions = tuple(
+            gui.add_slider(f"PC{i + 1} (σ)", min=-3.0, max=3.0, step=0.1, initial_value=0.0,
+                           hint=f"Move z along the {i + 1}. principal direction of the training maps' latent codes, "
+                                "in standard deviations of those codes")  # fmt: skip
+            for i in range(num_directions)
+        )
         gui_colorbar = gui.add_html(contact_colorbar_html())
         gui_show_points = gui.add_checkbox("Contact points", initial_value=False,
                                            hint="Also draw the sampled object points the contact map lives on")

@@ -41,7 +41,6 @@ from c2g_viz.worker import LatestWorker
 
 log = logging.getLogger(__name__)
 
-"""Refinement parameter blocks, in the order of ``RefineTrajectory.active_blocks``."""
 ALPHA_STOPS = 100  # the "A → B" slider has step 1 / ALPHA_STOPS
 VIEW_DIRECTION = np.array([0.9, -1.3, 0.8])
 """Direction from the object to the camera on load and on "Reset view" (object frame, +z up)."""
@@ -55,8 +54,6 @@ def camera_distance(extents_m: np.ndarray, fov_rad: float, share: float = OBJECT
     """Distance from the object's centre at which its bounding sphere spans ``share`` of a view of ``fov_rad``."""
     radius = 0.5 * float(np.linalg.norm(extents_m))
     return radius / (share * np.tan(0.5 * fov_rad))
-
-
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,7 +118,7 @@ class ClientSession(GraspActions):
         self.seed_a, self.seed_b = defaults.seed_a, defaults.seed_b
         self.z_a = engine.sample_latents(1, self.seed_a)[0]
         self.z_b = engine.sample_latents(1, self.seed_b)[0]
-        self.cache: dict[tuple[str, int], GraspFrame] = {}
+        self.cache: dict[tuple[str, int, tuple[float, ...]], GraspFrame] = {}  # (method, stop, PC steps)
         self.generation = 0  # bumped whenever the contact map changes
         self.refinement: RefinementView | None = None
         self.comparison: RefinementView | None = None  # global optimisation of the same hand ("Compare")
@@ -129,7 +126,9 @@ class ClientSession(GraspActions):
         self.iteration = 0
         self.part_faces = scene.split_faces_by_part(engine.hand.faces.numpy(), engine.hand.parts.numpy())
         self.results = results
-        self.panel: ControlPanel = make_control_panel(target.gui, defaults, num_results=len(results or ()))
+        directions = engine.latent_directions
+        self.panel: ControlPanel = make_control_panel(target.gui, defaults, num_results=len(results or ()),
+                                                      num_directions=0 if directions is None else len(directions.std))
         self.frame = self._compute(0.0, "linear")
         self.nodes = scene.create_scene(target.scene, obj, self.frame.vertices, self.part_faces)
         self._apply_frame(self.frame)
@@ -179,6 +178,8 @@ class ClientSession(GraspActions):
         p = self.panel
         p.gui_alpha.on_update(lambda _: self.worker.submit(self.update_latent))
         p.gui_interp.on_update(lambda _: self.worker.submit(self.update_latent))
+        for slider in p.gui_directions:
+            slider.on_update(lambda _: self.worker.submit(self.update_latent))
         p.gui_sample_a.on_click(lambda _: self.sample("a"))
         p.gui_sample_b.on_click(lambda _: self.sample("b"))
         p.gui_seed_a.on_update(lambda _: self.sample("a", int(p.gui_seed_a.value)))
@@ -266,18 +267,28 @@ class ClientSession(GraspActions):
     # ------------------------------------------------------------------ latent → contact → hand
     def _compute(self, alpha: float, method: str, obj: ObjectMesh | None = None) -> GraspFrame:
         """The frame for ``alpha`` (cached per slider stop for the current object and latents)."""
-        key = (method, int(round(alpha * ALPHA_STOPS)))
+        steps = self._direction_steps()
+        key = (method, int(round(alpha * ALPHA_STOPS)), steps)
+        if any(k[2] != steps for k in self.cache):  # the PC sliders moved: the cached stops belong to other codes
+            self.cache.clear()
         hit = self.cache.get(key)
         if hit is not None:
             return hit
         obj = obj if obj is not None else self.obj
         z = self.engine.interpolate(self.z_a, self.z_b, np.array([alpha]), method=method)  # type: ignore[arg-type]
+        if any(steps):
+            assert self.engine.latent_directions is not None
+            z = z + self.engine.latent_directions.offset(np.array(steps))[None]
         contact = self.engine.decode_contact(obj, z)
         pred = self.engine.predict_grasp(obj, contact)
         p = pred.params.to_numpy()
         frame = GraspFrame(contact[0], pred.vertices[0], {k: v[0] for k, v in p.items()})
         self.cache[key] = frame
         return frame
+
+    def _direction_steps(self) -> tuple[float, ...]:
+        """The "PC" sliders' values (standard deviations along each latent direction)."""
+        return tuple(round(float(s.value), 2) for s in self.panel.gui_directions)
 
     def _apply_frame(self, frame: GraspFrame) -> None:
         self.frame = frame
@@ -308,7 +319,8 @@ class ClientSession(GraspActions):
         with self.lock:
             method = str(self.panel.gui_interp.value)
             here = int(round(float(self.panel.gui_alpha.value) * ALPHA_STOPS))
-            missing = [i for i in range(ALPHA_STOPS + 1) if (method, i) not in self.cache]
+            steps = self._direction_steps()
+            missing = [i for i in range(ALPHA_STOPS + 1) if (method, i, steps) not in self.cache]
             if not missing:
                 return False
             i = min(missing, key=lambda j: abs(j - here))

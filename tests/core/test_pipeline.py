@@ -88,3 +88,30 @@ def test_refine_config_steps_and_mode_are_not_overridden(engine: GraspEngine, mu
     assert explicit.trajectory is not None and explicit.trajectory.num_steps == 2  # explicit arguments win
     default = engine.refine(mug, contact, params, steps=1)
     assert default.trajectory is not None and default.trajectory.num_steps == 1
+
+
+def test_latent_directions_load_with_the_weights_and_move_a_code(tmp_path) -> None:
+    from safetensors.torch import save_file
+
+    from c2g_core.pipeline import LATENT_DIRECTIONS_FILE, LatentDirections, load_latent_directions
+
+    assert load_latent_directions(tmp_path) is None  # absent: no sliders, nothing breaks
+    dirs = np.linalg.qr(np.random.default_rng(0).normal(size=(6, 3)))[0].T  # 3 orthonormal rows in 6-D
+    save_file({"mean": torch.zeros(6), "directions": torch.as_tensor(dirs, dtype=torch.float32).contiguous(),
+               "std": torch.tensor([2.0, 1.0, 0.5])}, str(tmp_path / LATENT_DIRECTIONS_FILE))  # fmt: skip
+    got = load_latent_directions(tmp_path)
+    assert isinstance(got, LatentDirections) and got.directions.shape == (3, 6)
+    off = got.offset(np.array([1.0, 0.0, -2.0]))
+    np.testing.assert_allclose(off, 2.0 * dirs[0] - 1.0 * dirs[2], atol=1e-6)
+    np.testing.assert_allclose(got.directions @ off, [2.0, 0.0, -1.0], atol=1e-6)  # steps × std along each
+
+
+def test_the_shipped_latent_directions_match_the_shipped_contact_cvae() -> None:
+    from c2g_core.pipeline import load_latent_directions
+
+    got = load_latent_directions()
+    engine = GraspEngine.from_pretrained()
+    assert got is not None and engine.latent_directions is not None
+    assert got.mean.shape == (engine.latent_dim,) and got.directions.shape[1] == engine.latent_dim
+    np.testing.assert_allclose(got.directions @ got.directions.T, np.eye(len(got.std)), atol=1e-5)
+    assert (np.diff(got.std) <= 1e-6).all() and got.std[-1] > 0  # leading directions first

@@ -61,14 +61,18 @@ def test_hand_faces_split_by_part_cover_every_face(engine) -> None:
 def test_alpha_slider_updates_contact_and_hand(session) -> None:
     c0 = np.array(session.nodes.contact_points.colors)
     session.panel.gui_alpha.value = 1.0
+    end = time.monotonic() + 60  # the slider's callback may hand the job to the worker after this line
+    while np.array_equal(np.array(session.nodes.contact_points.colors), c0) and time.monotonic() < end:
+        time.sleep(0.02)
     assert session.worker.wait(60)
-    c1 = np.array(session.nodes.contact_points.colors)
-    assert not np.array_equal(c0, c1)
-    np.testing.assert_array_equal(c1, contact_to_rgb(session.frame.contact))
-    np.testing.assert_allclose(session.nodes.raw_hand.vertices, session.frame.vertices, atol=1e-6)
+    with session.lock:  # a frame is applied under the lock
+        c1 = np.array(session.nodes.contact_points.colors)
+        assert not np.array_equal(c0, c1)
+        np.testing.assert_array_equal(c1, contact_to_rgb(session.frame.contact))
+        np.testing.assert_allclose(session.nodes.raw_hand.vertices, session.frame.vertices, atol=1e-6)
     session.panel.gui_interp.value = "slerp"
     assert session.worker.wait(60)
-    assert ("slerp", 100) in session.cache
+    assert ("slerp", 100, ()) in session.cache  # (method, stop, PC slider steps: none with the tiny engine)
 
 
 def test_latest_worker_runs_only_the_newest_job() -> None:
@@ -306,3 +310,26 @@ def test_the_selection_rule_and_its_thresholds_drive_pap(session) -> None:
     assert not view.active_blocks[0].any()
     text = p.gui_parts_text.content
     assert "< finger_min 2000" in text and "< palm_min 2000" in text and "| why |" in text
+
+
+def test_principal_direction_sliders_move_the_code(engine, mug, monkeypatch) -> None:
+    from c2g_core.pipeline import LatentDirections
+
+    d = engine.latent_dim
+    dirs = LatentDirections(np.zeros(d), np.eye(d)[:2], np.array([1.5, 0.7]))
+    monkeypatch.setattr(engine, "latent_directions", dirs)
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    s = ClientSession(engine, server, mug, PanelDefaults(("mug",), "mug", refine_steps=4, gif_frames=4),
+                      SessionConfig(refine=RefineConfig(steps=4), gif_frames=4, gif_size=64, prefetch=False))
+    try:
+        assert len(s.panel.gui_directions) == 2
+        before = s.frame.contact.copy()
+        s.panel.gui_directions[0].value = 2.0
+        s.update_latent()
+        z = engine.interpolate(s.z_a, s.z_b, np.array([0.0]))[0] + np.eye(d)[0] * 3.0  # 2 σ of 1.5
+        np.testing.assert_allclose(s.frame.contact, engine.decode_contact(mug, z[None])[0], atol=1e-6)
+        assert not np.allclose(s.frame.contact, before)
+        assert all(key[2] == (2.0, 0.0) for key in s.cache)  # the stops of the old codes were dropped
+    finally:
+        s.close()
+        server.stop()

@@ -1,0 +1,60 @@
+"""The principal directions of the ContactCVAE's posterior means over C2G-Synth training maps, for the explorer.
+
+    .venv/bin/python tools/latent_directions.py   # writes assets/checkpoints/contact_latent_directions.safetensors
+
+Encodes the GT contact maps of every ``--shard-stride``-th train shard (all their grasps) with the shipped
+ContactCVAE's posterior encoder, takes the means mu, and stores their mean, the ``--directions`` leading principal
+directions (unit rows) and the standard deviation of mu along each. `c2g-viz` shows one slider per direction, in
+units of that standard deviation. Deterministic: same shards, same points (dataset seed 0), no sampling.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+from safetensors.torch import save_file
+from tqdm import tqdm
+
+from c2g_core.data.datasets import C2GSynthDataset
+from c2g_core.pipeline import DEFAULT_CHECKPOINT_DIR, LATENT_DIRECTIONS_FILE, GraspEngine
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT_DIR)
+    ap.add_argument("--shard-stride", type=int, default=4, help="use every n-th train shard (default: 4)")
+    ap.add_argument("--directions", type=int, default=4, help="principal directions to keep (default: 4)")
+    ap.add_argument("--batch", type=int, default=32)
+    args = ap.parse_args()
+    engine = GraspEngine.from_pretrained(args.checkpoint)
+    ds = C2GSynthDataset("train", min_grasps_per_object=1)
+    shards = set(range(0, len(ds.shard_paths), args.shard_stride))
+    rows = [i for i in range(len(ds)) if int(ds._index[i][0]) in shards]
+    mus = []
+    with torch.no_grad():
+        for start in tqdm(range(0, len(rows), args.batch), desc="encoding train maps", unit="batch"):
+            items = [ds[i] for i in rows[start : start + args.batch]]
+            pts = torch.as_tensor(np.stack([it.points for it in items]))
+            contact = torch.as_tensor(np.stack([it.contact for it in items]))
+            mus.append(engine.cvae.encode(pts, contact)[0].numpy())
+    mu = np.concatenate(mus).astype(np.float64)
+    mean = mu.mean(0)
+    _, s, vt = np.linalg.svd(mu - mean, full_matrices=False)
+    k = min(args.directions, len(vt))
+    std = s[:k] / np.sqrt(max(1, len(mu) - 1))
+    explained = (s[:k] ** 2 / (s**2).sum()).round(4).tolist()
+    out = args.checkpoint / LATENT_DIRECTIONS_FILE
+    meta = {"maps": str(len(mu)), "shards": json.dumps(sorted(shards)), "explained_variance": json.dumps(explained),
+            "command": "tools/latent_directions.py"}  # fmt: skip
+    tensors = {"mean": mean, "directions": vt[:k], "std": std}
+    save_file({k: torch.as_tensor(v, dtype=torch.float32) for k, v in tensors.items()}, str(out), metadata=meta)
+    print(f"wrote {out}: {len(mu)} maps, std along the directions {np.round(std, 3).tolist()}, "
+          f"explained variance {explained}")
+
+
+if __name__ == "__main__":
+    main()
