@@ -148,11 +148,13 @@ def decimate_mesh(mesh: trimesh.Trimesh, max_faces: int) -> tuple[trimesh.Trimes
     return _cluster_vertices(mesh, max_faces), "vertex clustering"
 
 
-def _boundary_loops(faces: np.ndarray) -> list[list[int]]:
-    """Return the closed boundary loops of a mesh as lists of vertex ids, in face-edge order.
+def boundary_loops(faces: np.ndarray) -> tuple[list[list[int]], int]:
+    """Return the closed boundary loops of a mesh as lists of vertex ids, in face-edge order, and the number of
+    boundary edges.
 
     A boundary edge is a directed face edge ``(a, b)`` whose reverse ``(b, a)`` is not a face
-    edge. Loops through a vertex with several outgoing boundary edges are skipped (ambiguous).
+    edge. Loops through a vertex with several outgoing boundary edges are skipped (ambiguous), so the loops
+    cover every boundary edge only when the holes are simple. Each loop starts at its smallest vertex id.
     """
     directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
     edge_set = {(int(a), int(b)) for a, b in directed}
@@ -175,15 +177,19 @@ def _boundary_loops(faces: np.ndarray) -> list[list[int]]:
         visited.update(loop)
         if ok and len(loop) >= 3:
             loops.append(loop)
-    return loops
+    return loops, sum(len(v) for v in nxt.values())
 
 
-def cap_boundary_loops(mesh: trimesh.Trimesh, max_hole_edges: int = 64) -> tuple[trimesh.Trimesh, int]:
-    """Close small holes with a triangle fan around each hole's centroid.
+def cap_boundary_loops(mesh: trimesh.Trimesh, max_hole_edges: int | None = 64) -> tuple[trimesh.Trimesh, int]:
+    """Close small holes with a triangle fan around each hole's centroid (one new vertex per hole).
+
+    The one hole-filling of c2g's meshes: uploads (:func:`repair_mesh`) and the catalog's pybullet meshes. The hand
+    model, whose vertex count is fixed, fans from a loop vertex instead
+    (:func:`~c2g_core.hand.topology.close_boundary_loops`), over the same :func:`boundary_loops`.
 
     Args:
         mesh: Mesh with consistently wound faces (not modified).
-        max_hole_edges: Loops with more edges than this are left open.
+        max_hole_edges: Loops with more edges than this are left open (None: cap every loop).
 
     Returns:
         ``(capped_mesh, num_capped)``. Cap triangles run against the loop's face-edge direction,
@@ -193,8 +199,8 @@ def cap_boundary_loops(mesh: trimesh.Trimesh, max_hole_edges: int = 64) -> tuple
     faces = np.asarray(mesh.faces, dtype=np.int64)
     new_vertices, new_faces = [vertices], [faces]
     next_id, capped = len(vertices), 0
-    for loop in _boundary_loops(faces):
-        if len(loop) > max_hole_edges:
+    for loop in boundary_loops(faces)[0]:
+        if max_hole_edges is not None and len(loop) > max_hole_edges:
             continue
         centre = vertices[loop].mean(axis=0)
         ids = np.asarray(loop, dtype=np.int64)

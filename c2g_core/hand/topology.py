@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from c2g_core.geometry.repair import boundary_loops
+
 NUM_JOINTS = 16
 NUM_POSE_JOINTS = 15
 PARENTS: tuple[int, ...] = (-1, 0, 1, 2, 0, 4, 5, 0, 7, 8, 0, 10, 11, 0, 13, 14)
@@ -61,7 +63,10 @@ def kinematic_levels(parents: tuple[int, ...] | np.ndarray) -> list[list[int]]:
 
 
 def close_boundary_loops(faces: np.ndarray) -> np.ndarray:
-    """Cap every boundary loop of a triangle mesh with a fan, keeping the winding consistent.
+    """Cap every boundary loop of a triangle mesh with a fan from the loop's first vertex, keeping the winding.
+
+    No vertex is added (the hand's vertex count is fixed by its skinning weights); the loops are
+    :func:`~c2g_core.geometry.repair.boundary_loops`'.
 
     Args:
         faces: (F, 3) triangle indices of an oriented mesh whose only holes are simple loops (MANO's wrist).
@@ -71,27 +76,9 @@ def close_boundary_loops(faces: np.ndarray) -> np.ndarray:
         mesh (e.g. random test data) is returned unchanged.
     """
     faces = np.asarray(faces, dtype=np.int64)
-    directed = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    edge_set = {(int(a), int(b)) for a, b in directed}
-    boundary = [(a, b) for a, b in edge_set if (b, a) not in edge_set]
-    if not boundary:
-        return faces
-    nxt = {a: b for a, b in boundary}
-    if len(nxt) != len(boundary) or len(set(nxt.values())) != len(boundary):
-        return faces  # not a manifold with simple boundary loops: leave it open
-    caps: list[list[int]] = []
-    seen: set[int] = set()
-    for start in list(nxt):
-        if start in seen:
-            continue
-        loop = [start]
-        seen.add(start)
-        while (v := nxt.get(loop[-1], start)) != start:
-            if v in seen:
-                return faces
-            loop.append(v)
-            seen.add(v)
-        # Boundary edges run a->b inside the mesh; the cap must traverse them b->a.
-        for i in range(1, len(loop) - 1):
-            caps.append([loop[0], loop[i + 1], loop[i]])
-    return np.concatenate([faces, np.asarray(caps, dtype=np.int64)], axis=0)
+    loops, num_boundary_edges = boundary_loops(faces)
+    if num_boundary_edges == 0 or sum(len(loop) for loop in loops) != num_boundary_edges:
+        return faces  # closed, or not a manifold with simple boundary loops: leave it as it is
+    # Boundary edges run a->b inside the mesh; the cap must traverse them b->a.
+    caps = [[loop[0], loop[i + 1], loop[i]] for loop in loops for i in range(1, len(loop) - 1)]
+    return np.concatenate([faces, np.asarray(caps, dtype=np.int64).reshape(-1, 3)], axis=0)

@@ -21,6 +21,7 @@ from typing import Literal
 import numpy as np
 import trimesh
 
+from c2g_core.geometry.repair import cap_boundary_loops
 from c2g_core.objects.procedural import PROCEDURAL_CATEGORIES, generate_procedural
 
 logger = logging.getLogger(__name__)
@@ -192,41 +193,6 @@ def _manifold_union(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
         raise ObjectMeshError(f"manifold union failed: {err}") from err
 
 
-def _cap_boundary_loops(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
-    """Close every open boundary loop of ``mesh`` with a triangle fan to its centroid.
-
-    The fan triangles traverse each boundary edge opposite to its adjacent face, so the
-    winding stays consistent with the rest of the surface.
-    """
-    edges = mesh.edges  # directed, (3F, 2)
-    key = np.sort(edges, axis=1)
-    _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    boundary = edges[counts[inverse.ravel()] == 1]
-    if len(boundary) == 0:
-        return mesh
-    nxt = {int(a): int(b) for a, b in boundary}
-    verts = [mesh.vertices]
-    faces = [mesh.faces]
-    num_verts = len(mesh.vertices)
-    visited: set[int] = set()
-    for start in sorted(nxt):
-        if start in visited:
-            continue
-        loop = [start]
-        visited.add(start)
-        while nxt.get(loop[-1], start) != start:
-            loop.append(nxt[loop[-1]])
-            if loop[-1] in visited:
-                raise ObjectMeshError("boundary is not a set of simple loops")
-            visited.add(loop[-1])
-        loop_arr = np.asarray(loop)
-        verts.append(mesh.vertices[loop_arr].mean(axis=0, keepdims=True))
-        # Boundary edge a->b lies in a face as a->b; the cap face uses b->a.
-        faces.append(np.stack([np.roll(loop_arr, -1), loop_arr, np.full(len(loop_arr), num_verts)], axis=1))
-        num_verts += 1
-    return trimesh.Trimesh(np.vstack(verts), np.vstack(faces), process=True)
-
-
 @functools.lru_cache(maxsize=32)
 def _load_repaired_obj(path: str) -> trimesh.Trimesh:
     """Load a named pybullet_data OBJ as one watertight volume.
@@ -243,7 +209,10 @@ def _load_repaired_obj(path: str) -> trimesh.Trimesh:
     mesh.remove_unreferenced_vertices()
     parts = []
     for component in mesh.split(only_watertight=False):
-        part = component if component.is_watertight else _cap_boundary_loops(component)
+        part = component
+        if not part.is_watertight:  # cap the open rims (the mug's handle tube)
+            capped = cap_boundary_loops(part, max_hole_edges=None)[0]
+            part = trimesh.Trimesh(capped.vertices, capped.faces, process=True)
         trimesh.repair.fix_normals(part)
         if not part.is_watertight:
             raise ObjectMeshError(f"{path}: a component stays open after capping")

@@ -54,3 +54,30 @@ def test_big_hole_falls_back_to_convex_hull_with_warning() -> None:
     with pytest.warns(UserWarning, match="convex hull"):
         result = repair_mesh(clean_mesh(bowl))
     assert result.watertight and result.repaired and "convex hull" in result.steps
+
+
+def _open_sphere(holes: int) -> trimesh.Trimesh:
+    """An icosphere with the faces around ``holes`` far-apart vertices removed (one simple hole each)."""
+    sphere = trimesh.creation.icosphere(subdivisions=2)
+    centres = [0, int(np.argmin(sphere.vertices[:, 2]))][:holes]
+    keep = ~np.isin(sphere.faces, centres).any(axis=1)
+    return trimesh.Trimesh(sphere.vertices, sphere.faces[keep], process=False)
+
+
+@pytest.mark.parametrize("holes", [1, 2])
+def test_both_hole_fillings_close_simple_holes_over_the_same_loops(holes: int) -> None:
+    from c2g_core.geometry.repair import boundary_loops, cap_boundary_loops
+    from c2g_core.hand.topology import close_boundary_loops
+
+    mesh = _open_sphere(holes)
+    loops, edges = boundary_loops(np.asarray(mesh.faces))
+    assert len(loops) == holes and sum(map(len, loops)) == edges and min(map(len, loops)) >= 5
+    assert all(loop[0] == min(loop) for loop in loops)
+    capped, n = cap_boundary_loops(mesh)  # centroid fans: one new vertex per hole
+    assert n == holes and len(capped.vertices) == len(mesh.vertices) + holes and capped.is_watertight
+    assert capped.volume > 0
+    faces = close_boundary_loops(np.asarray(mesh.faces))  # vertex fans: no new vertex (the hand's way)
+    closed = trimesh.Trimesh(mesh.vertices, faces, process=False)
+    assert closed.is_watertight and closed.volume > 0
+    assert len(faces) == len(mesh.faces) + sum(len(loop) - 2 for loop in loops)
+    assert np.array_equal(close_boundary_loops(faces), faces)  # a closed mesh is left as it is
