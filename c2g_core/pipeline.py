@@ -265,6 +265,27 @@ class GraspEngine:
             pred = self.graspnet(c.points.expand(len(contact_t), -1, -1), contact_t)
             return GraspPrediction(params=pred.params.detach(), vertices=pred.vertices.numpy())
 
+    @property
+    def num_hypotheses(self) -> int:
+        """Hands GraspNet predicts per contact map (1: the paper, the shipped weights)."""
+        return int(self.graspnet.cfg.hypotheses)
+
+    def predict_hypotheses(
+        self, obj: ObjectMesh, contact: Float[np.ndarray, "k num_points"]
+    ) -> tuple[GraspPrediction, np.ndarray]:
+        """Every hand GraspNet predicts for each map (map-major: ``k * num_hypotheses`` hands) and, per map, the
+        index of the one :meth:`predict_grasp` returns (lowest consistency + penetration against the map)."""
+        with self.lock, torch.no_grad():
+            c = self._prepare(obj)
+            contact_t = torch.as_tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
+            points = c.points.expand(len(contact_t), -1, -1)
+            pred = self.graspnet.forward_all(points, contact_t)
+            if self.num_hypotheses == 1:
+                best = np.zeros(len(contact_t), dtype=np.int64)
+            else:
+                best = self.graspnet.hypothesis_scores(points, contact_t, pred).argmin(dim=1).numpy()
+            return GraspPrediction(params=pred.params.detach(), vertices=pred.vertices.numpy()), best
+
     def predict_param2mesh(self, obj: ObjectMesh, k: int, seed: int) -> GraspPrediction:
         """The Param2Mesh baseline: hands sampled directly from its latent space."""
         if self.param2mesh is None:

@@ -14,6 +14,8 @@ from c2g_viz.colors import contact_colorbar_html, state_legend_html
 from c2g_viz.uploads import UPLOAD_TYPES, UPLOAD_UNITS
 
 MODES: dict[str, str] = {"PAP": "pap", "global": "global", "none": "none"}
+BEST_HYPOTHESIS = "GraspNet's pick"
+"""'GraspNet hand' choice: the hypothesis GraspNet itself returns (lowest consistency + penetration)."""
 """'Mode' dropdown label -> refinement mode of ``GraspEngine.refine``."""
 CHECK_HINT = "*Check grasp measures the shown hand (the refined one at this iteration when it is shown).*"
 _PART_STROKES = ("#7f7f7f", "#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd")
@@ -76,6 +78,7 @@ class ControlPanel:
     gui_export_gif: viser.GuiButtonHandle
     gui_export_grasp: viser.GuiButtonHandle
     gui_directions: tuple[viser.GuiSliderHandle, ...] = ()
+    gui_hypothesis: viser.GuiDropdownHandle | None = None
     gui_result: viser.GuiSliderHandle | None = None
     gui_show_result: viser.GuiCheckboxHandle | None = None
     gui_result_info: viser.GuiMarkdownHandle | None = None
@@ -104,8 +107,8 @@ def make_loss_plot(gui: viser.GuiApi, names: tuple[str, ...]) -> viser.GuiUplotH
     return _empty_plot(gui, "Loss terms", names, _LOSS_STROKES, y_label="log10 loss")
 
 
-def make_control_panel(gui: viser.GuiApi, d: PanelDefaults, num_results: int = 0, num_directions: int = 0
-                       ) -> ControlPanel:  # fmt: skip
+def make_control_panel(gui: viser.GuiApi, d: PanelDefaults, num_results: int = 0, num_directions: int = 0,
+                       num_hypotheses: int = 1) -> ControlPanel:  # fmt: skip
     """Build the folders "Object", "Contact latent", "Grasp", "Refinement", "Check" and "Export", and "Results"
     first when a `c2g generate` folder was opened (``num_results`` grasps)."""
     gui_result = gui_show_result = gui_result_info = None
@@ -149,6 +152,12 @@ def make_control_panel(gui: viser.GuiApi, d: PanelDefaults, num_results: int = 0
         gui_show_refined = gui.add_checkbox("Refined hand", initial_value=True,
                                             hint="The refinement result at the current 'Iteration'")  # fmt: skip
         gui_translucent = gui.add_checkbox("Translucent", initial_value=False)
+        gui_hypothesis = None
+        if num_hypotheses > 1:  # a GraspNet with several hands per map (GraspNetConfig.hypotheses)
+            gui_hypothesis = gui.add_dropdown(
+                "GraspNet hand", options=(BEST_HYPOTHESIS, *(f"hypothesis {m + 1}" for m in range(num_hypotheses))),
+                initial_value=BEST_HYPOTHESIS, hint="Which of GraspNet's hands for this map to show and refine",
+            )  # fmt: skip
         gui_grasp_info = gui.add_markdown("")
     with gui.add_folder("Refinement"):
         gui_mode = gui.add_dropdown("Mode", options=tuple(MODES), initial_value="PAP")

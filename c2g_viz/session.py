@@ -32,7 +32,7 @@ from c2g_core.structs import HandParams
 from c2g_viz import scene
 from c2g_viz.actions import GraspActions
 from c2g_viz.colors import REFINED_HAND_RGB, STATE_RGB, part_states
-from c2g_viz.panels import ControlPanel, PanelDefaults, make_control_panel, make_loss_plot
+from c2g_viz.panels import BEST_HYPOTHESIS, ControlPanel, PanelDefaults, make_control_panel, make_loss_plot
 from c2g_viz.refinement_view import BLOCK_NAMES, VIEWER_REFINE, RefinementView, parts_text, refinement_view
 from c2g_viz.render import Backend
 from c2g_viz.results import GeneratedGrasps
@@ -84,6 +84,8 @@ class GraspFrame:
     contact: np.ndarray  # (N,)
     vertices: np.ndarray  # (V, 3)
     params: dict[str, np.ndarray]  # global_orient (3,), hand_pose (45,), transl (3,), absolute
+    options: tuple[tuple[np.ndarray, dict[str, np.ndarray]], ...] = ()  # every GraspNet hypothesis (when > 1)
+    best: int = 0  # the hypothesis GraspNet picks (lowest consistency + penetration)
 
 
 class ClientSession(GraspActions):
@@ -128,7 +130,8 @@ class ClientSession(GraspActions):
         self.results = results
         directions = engine.latent_directions
         self.panel: ControlPanel = make_control_panel(target.gui, defaults, num_results=len(results or ()),
-                                                      num_directions=0 if directions is None else len(directions.std))
+                                                      num_directions=0 if directions is None else len(directions.std),
+                                                      num_hypotheses=engine.num_hypotheses)  # fmt: skip
         self.frame = self._compute(0.0, "linear")
         self.nodes = scene.create_scene(target.scene, obj, self.frame.vertices, self.part_faces)
         self._apply_frame(self.frame)
@@ -178,6 +181,8 @@ class ClientSession(GraspActions):
         p = self.panel
         p.gui_alpha.on_update(lambda _: self.worker.submit(self.update_latent))
         p.gui_interp.on_update(lambda _: self.worker.submit(self.update_latent))
+        if p.gui_hypothesis is not None:
+            p.gui_hypothesis.on_update(lambda _: self.worker.submit(self.update_latent))
         for slider in p.gui_directions:
             slider.on_update(lambda _: self.worker.submit(self.update_latent))
         p.gui_sample_a.on_click(lambda _: self.sample("a"))
@@ -280,9 +285,11 @@ class ClientSession(GraspActions):
             assert self.engine.latent_directions is not None
             z = z + self.engine.latent_directions.offset(np.array(steps))[None]
         contact = self.engine.decode_contact(obj, z)
-        pred = self.engine.predict_grasp(obj, contact)
+        pred, best = self.engine.predict_hypotheses(obj, contact)
         p = pred.params.to_numpy()
-        frame = GraspFrame(contact[0], pred.vertices[0], {k: v[0] for k, v in p.items()})
+        options = tuple((pred.vertices[m], {k: v[m] for k, v in p.items()}) for m in range(len(pred.vertices)))
+        b = int(best[0])
+        frame = GraspFrame(contact[0], options[b][0], options[b][1], options if len(options) > 1 else (), b)
         self.cache[key] = frame
         return frame
 
@@ -290,7 +297,16 @@ class ClientSession(GraspActions):
         """The "PC" sliders' values (standard deviations along each latent direction)."""
         return tuple(round(float(s.value), 2) for s in self.panel.gui_directions)
 
+    def _chosen(self, frame: GraspFrame) -> GraspFrame:
+        """The frame with the GraspNet hypothesis the panel asks for (GraspNet's pick unless told otherwise)."""
+        choice = self.panel.gui_hypothesis
+        if not frame.options or choice is None or str(choice.value) == BEST_HYPOTHESIS:
+            return frame
+        m = min(int(str(choice.value).split()[-1]) - 1, len(frame.options) - 1)
+        return dataclasses.replace(frame, vertices=frame.options[m][0], params=frame.options[m][1])
+
     def _apply_frame(self, frame: GraspFrame) -> None:
+        frame = self._chosen(frame)
         self.frame = frame
         self.generation += 1
         scene.show_contact(self.nodes, frame.contact)
@@ -305,6 +321,7 @@ class ClientSession(GraspActions):
         self.panel.gui_grasp_info.content = (
             f"z_A seed {self.seed_a} · z_B seed {self.seed_b} · α = {float(self.panel.gui_alpha.value):.2f} · "
             f"contact > 0.5 on {int((c > 0.5).sum())}/{len(c)} points"
+            + (f" · GraspNet's pick: hypothesis {frame.best + 1} of {len(frame.options)}" if frame.options else "")
         )
 
     def update_latent(self) -> None:

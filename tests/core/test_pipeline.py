@@ -115,3 +115,20 @@ def test_the_shipped_latent_directions_match_the_shipped_contact_cvae() -> None:
     assert got.mean.shape == (engine.latent_dim,) and got.directions.shape[1] == engine.latent_dim
     np.testing.assert_allclose(got.directions @ got.directions.T, np.eye(len(got.std)), atol=1e-5)
     assert (np.diff(got.std) <= 1e-6).all() and got.std[-1] > 0  # leading directions first
+
+
+def test_predict_hypotheses_returns_every_hand_and_graspnets_pick(engine: GraspEngine, mug) -> None:
+    import dataclasses
+
+    torch.manual_seed(3)
+    multi = GraspEngine(engine.hand, engine.cvae, GraspNet(dataclasses.replace(engine.graspnet.cfg, hypotheses=3),
+                                                            engine.hand))  # fmt: skip
+    contact = multi.decode_contact(mug, multi.sample_latents(2, seed=0))
+    every, best = multi.predict_hypotheses(mug, contact)
+    assert every.vertices.shape == (6, engine.hand.num_verts, 3) and best.shape == (2,)
+    picked = multi.predict_grasp(mug, contact).vertices
+    for k in range(2):
+        np.testing.assert_allclose(every.vertices[3 * k + best[k]], picked[k], atol=1e-6)
+    one, best1 = engine.predict_hypotheses(mug, contact)
+    assert engine.num_hypotheses == 1 and (best1 == 0).all()
+    np.testing.assert_allclose(one.vertices, engine.predict_grasp(mug, contact).vertices, atol=1e-6)

@@ -333,3 +333,35 @@ def test_principal_direction_sliders_move_the_code(engine, mug, monkeypatch) -> 
     finally:
         s.close()
         server.stop()
+
+
+def test_a_multi_hypothesis_graspnet_gets_a_hand_selector(mug) -> None:
+    import dataclasses as dc
+
+    from c2g_core.networks import GraspNet
+    from c2g_core.pipeline import GraspEngine
+    from c2g_viz.panels import BEST_HYPOTHESIS
+    from tests.viz.conftest import tiny_engine
+
+    base = tiny_engine(vivid=False)
+    grasp = GraspNet(dc.replace(base.graspnet.cfg, hypotheses=3), base.hand)
+    engine = GraspEngine(base.hand, base.cvae, grasp, sdf_resolution=32)
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    s = ClientSession(engine, server, mug, PanelDefaults(("mug",), "mug", refine_steps=4, gif_frames=4),
+                      SessionConfig(refine=RefineConfig(steps=4), gif_frames=4, gif_size=64, prefetch=False))
+    try:
+        choice = s.panel.gui_hypothesis
+        assert choice is not None and choice.value == BEST_HYPOTHESIS and len(choice.options) == 4
+        frame = s.frame
+        assert len(frame.options) == 3 and f"hypothesis {frame.best + 1} of 3" in s.panel.gui_grasp_info.content
+        picked = engine.predict_grasp(mug, frame.contact[None]).vertices[0]  # what GraspNet alone returns
+        np.testing.assert_allclose(frame.vertices, picked, atol=1e-6)
+        other = (frame.best + 1) % 3
+        choice.value = f"hypothesis {other + 1}"
+        s.update_latent()
+        np.testing.assert_allclose(s.frame.vertices, frame.options[other][0], atol=1e-6)
+        np.testing.assert_allclose(s.nodes.raw_hand.vertices, frame.options[other][0], atol=1e-6)
+        assert not np.allclose(s.frame.vertices, picked)
+    finally:
+        s.close()
+        server.stop()
