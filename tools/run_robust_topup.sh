@@ -20,3 +20,10 @@ $PY -m c2g_core.scripts.main data synth default --split val --out "$OUT" --shard
 $PY -m c2g_core.scripts.main data synth default --split val --out "$OUT" --shard all/1 --seed 5 --grasps-per-object 15 --max-rounds 12 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids pb_blob_654 proc_banana_74819
 $PY -m c2g_core.scripts.main data synth default --split val --out "$OUT" --shard all/1 --seed 6 --grasps-per-object 20 --max-rounds 12 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids proc_can_82735
 fi
+# Second round for test (2026-12-18, after the first: 29 of 40 objects at 20; these 4 are the ones within reach,
+# the bottles and the can with 24 rounds): tools/run_robust_topup.sh test2
+if [ "$WHICH" = test2 ]; then
+$PY -m c2g_core.scripts.main data synth default --split test --out "$OUT" --shard all/1 --seed 7 --grasps-per-object 5 --max-rounds 12 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids proc_remote_12996
+$PY -m c2g_core.scripts.main data synth default --split test --out "$OUT" --shard all/1 --seed 8 --grasps-per-object 10 --max-rounds 24 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids proc_bottle_93499 proc_can_41456
+$PY -m c2g_core.scripts.main data synth default --split test --out "$OUT" --shard all/1 --seed 9 --grasps-per-object 15 --max-rounds 24 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids proc_bottle_81580
+fi
