@@ -88,8 +88,8 @@ class RefineConfig:
     searches every point."""
     neighbour_lists: bool | None = None
     """Answer the losses' nearest-vertex searches from neighbour lists that are rebuilt only when a grasp's hand has
-    moved more than ``skin_m`` (exactly the answer of a fresh search at every step). None: for batches of at least
-    ``NEIGHBOUR_LIST_MIN_BATCH`` grasps, where they are faster (docs/performance.md); False: always search afresh."""
+    moved more than the skin (exactly the answer of a fresh search at every step). None: for batches of 8 grasps or
+    more, where they are faster (docs/performance.md); False: always search afresh."""
     skin_m: float = DEFAULT_SKIN_M
     """How far (metres) the hand may move before a grasp's neighbour lists are rebuilt."""
 

@@ -48,8 +48,8 @@ class TrainerConfig:
     """Random rigid augmentation of training batches."""
     amp: Literal["none", "bf16", "auto"] = "none"
     """Autocast the networks to bfloat16 (hand layer, geometry and losses stay float32). 'auto': bf16 where the
-    hardware computes it natively (a CUDA GPU with bf16, a CPU with AVX-512 or AMX), float32 elsewhere: on an AVX2
-    CPU bf16 is emulated and a GraspNet step is about 11x slower than in float32 (docs/performance.md)."""
+    hardware computes it natively (a CUDA GPU with bf16, a CPU that oneDNN runs bf16 on), float32 elsewhere, where
+    emulated bf16 is much slower than float32 (docs/performance.md)."""
     device: Literal["auto", "cpu", "cuda"] = "auto"
     """Where to train; auto picks CUDA (the LOCAL_RANK GPU under torchrun) when available."""
     threads: int | None = None
