@@ -13,7 +13,7 @@ import trimesh
 
 from c2g_core.geometry import ObjectMesh
 from c2g_core.pipeline import GraspEngine
-from c2g_viz.colors import OBJECT_RGB, RAW_HAND_RGB, PointToVertexMap, contact_to_rgb
+from c2g_viz.colors import RAW_HAND_RGB, PointToVertexMap, contact_to_rgb
 from c2g_viz.render import Backend, FrameScene, render_frames
 
 
@@ -46,20 +46,16 @@ def frame_scenes(
     obj: ObjectMesh, contact: np.ndarray, hand_vertices: np.ndarray | None, hand_faces: np.ndarray,
     hand_rgb=RAW_HAND_RGB,
 ) -> list[FrameScene]:  # fmt: skip
-    """One :class:`FrameScene` per contact map: the heat map on the object (vertices and dots) and the hand."""
+    """One :class:`FrameScene` per contact map: the heat map on the object's surface, as the explorer draws it (each
+    vertex takes its nearest point's value), and the hand."""
     to_vertices = PointToVertexMap(obj.vertices, obj.points)
-    # Dots sit 1 mm off the surface so the mesh does not hide half of them.
-    dots = np.asarray(obj.points, np.float64) + 1e-3 * np.asarray(obj.normals, np.float64)
-    grey = np.array(OBJECT_RGB, dtype=np.float64)
     scenes = []
     for t, c in enumerate(np.atleast_2d(contact)):
-        heat = contact_to_rgb(to_vertices(c)).astype(np.float64)
-        w = np.clip(to_vertices(c), 0, 1)[:, None] ** 0.5  # blend toward grey where there is no contact
-        obj_rgb = np.rint(w * heat + (1 - w) * grey).astype(np.uint8)
         hv = None if hand_vertices is None else hand_vertices[t]
         scenes.append(FrameScene(
-            object_vertices=np.asarray(obj.vertices), object_faces=np.asarray(obj.faces), object_rgb=obj_rgb,
-            points=dots, point_rgb=contact_to_rgb(c), hand_vertices=hv, hand_faces=hand_faces,
+            object_vertices=np.asarray(obj.vertices), object_faces=np.asarray(obj.faces),
+            object_rgb=contact_to_rgb(to_vertices(c)), points=np.zeros((0, 3)), point_rgb=np.zeros((0, 3), np.uint8),
+            hand_vertices=hv, hand_faces=hand_faces,
             hand_rgb=None if hv is None else np.tile(np.array(hand_rgb, np.uint8), (len(hv), 1)),
         ))  # fmt: skip
     return scenes

@@ -48,16 +48,44 @@ class Camera:
     yfov: float = np.pi / 4.0
 
 
-def frame_camera(points: np.ndarray, direction=(0.9, -1.3, 0.8), up=(0.0, 0.0, 1.0), yfov: float = np.pi / 4) -> Camera:
-    """A camera that looks at the centre of ``points`` from ``direction`` and fits them all in view."""
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    centre = 0.5 * (lo + hi)
-    radius = max(float(np.linalg.norm(pts - centre, axis=1).max()), 1e-3)
-    d = np.asarray(direction, dtype=np.float64)
+VIEW_DIRECTION = np.array([0.9, -1.3, 0.8])
+"""Direction from the object to the camera on load and on "Reset view" (object frame, +z up)."""
+DEFAULT_FOV_RAD = 1.3
+"""Vertical field of view assumed when the client has not reported its own."""
+OBJECT_VIEW_SHARE = 0.5
+"""Share of the view's height the object fills on load and on "Reset view"."""
+
+
+def camera_distance(extents_m: np.ndarray, fov_rad: float, share: float = OBJECT_VIEW_SHARE) -> float:
+    """Distance from the object's centre at which its bounding sphere spans ``share`` of a view of ``fov_rad``."""
+    radius = 0.5 * float(np.linalg.norm(extents_m))
+    return radius / (share * np.tan(0.5 * fov_rad))
+
+
+def object_camera(object_extents_m: np.ndarray, others: np.ndarray, yfov: float = np.pi / 4) -> Camera:
+    """The explorer's view, for offscreen frames: looking at the (centred) object from :data:`VIEW_DIRECTION` so that
+    it fills :data:`OBJECT_VIEW_SHARE` of the height, or farther back if ``others`` (e.g. every hand vertex of
+    every frame) would not fit otherwise."""
+    d = np.asarray(VIEW_DIRECTION, dtype=np.float64)
     d /= np.linalg.norm(d)
-    dist = radius / np.sin(yfov / 2.0) * 1.05
-    return Camera(eye=centre + d * dist, target=centre, up=np.asarray(up, dtype=np.float64), yfov=yfov)
+    pts = np.asarray(others, dtype=np.float64).reshape(-1, 3)
+    dist = camera_distance(np.asarray(object_extents_m), yfov)
+    half = 0.95 * yfov / 2.0  # every point within this angle of the view axis
+
+    def fits(distance: float) -> bool:
+        rel = pts - d * distance  # from the eye
+        cos = -(rel @ d) / np.maximum(np.linalg.norm(rel, axis=1), 1e-9)
+        return bool((cos >= np.cos(half)).all())
+
+    if len(pts) and not fits(dist):
+        lo, hi = dist, dist * 2.0
+        while not fits(hi):
+            lo, hi = hi, hi * 2.0
+        for _ in range(30):  # bisect to the nearest distance that fits
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if fits(mid) else (mid, hi)
+        dist = hi
+    return Camera(eye=d * dist, target=np.zeros(3), up=np.array([0.0, 0.0, 1.0]), yfov=yfov)
 
 
 def _look_at(cam: Camera) -> np.ndarray:
@@ -204,10 +232,11 @@ def open_renderer(width: int, height: int, backend: Backend = "auto") -> FrameRe
 
 
 def render_frames(scenes: list[FrameScene], size: int, backend: Backend = "auto") -> tuple[list[np.ndarray], str]:
-    """Render ``scenes`` with one camera that fits all of them; return the frames and the backend used."""
-    parts = [s.object_vertices for s in scenes] + [s.hand_vertices for s in scenes if s.hand_vertices is not None]
-    everything = np.concatenate(parts)
-    cam = frame_camera(everything)
+    """Render ``scenes`` with one camera, the explorer's view (:func:`object_camera`) pulled back until every hand
+    fits; return the frames and the backend used."""
+    hands = [s.hand_vertices for s in scenes if s.hand_vertices is not None]
+    extents = np.ptp(np.asarray(scenes[0].object_vertices), axis=0)
+    cam = object_camera(extents, np.concatenate(hands) if hands else np.zeros((0, 3)))
     with _RENDER_LOCK:
         r = open_renderer(size, size, backend)
         try:

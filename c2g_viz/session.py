@@ -34,7 +34,7 @@ from c2g_viz.actions import GraspActions
 from c2g_viz.colors import REFINED_HAND_RGB, STATE_RGB, part_states
 from c2g_viz.panels import BEST_HYPOTHESIS, ControlPanel, PanelDefaults, make_control_panel, make_loss_plot
 from c2g_viz.refinement_view import BLOCK_NAMES, VIEWER_REFINE, RefinementView, parts_text, refinement_view
-from c2g_viz.render import Backend
+from c2g_viz.render import DEFAULT_FOV_RAD, VIEW_DIRECTION, Backend, camera_distance
 from c2g_viz.results import GeneratedGrasps
 from c2g_viz.uploads import UploadError, load_uploaded_object
 from c2g_viz.worker import LatestWorker
@@ -42,18 +42,6 @@ from c2g_viz.worker import LatestWorker
 log = logging.getLogger(__name__)
 
 ALPHA_STOPS = 100  # the "A → B" slider has step 1 / ALPHA_STOPS
-VIEW_DIRECTION = np.array([0.9, -1.3, 0.8])
-"""Direction from the object to the camera on load and on "Reset view" (object frame, +z up)."""
-DEFAULT_FOV_RAD = 1.3
-"""Vertical field of view assumed when the client has not reported its own."""
-OBJECT_VIEW_SHARE = 0.5
-"""Share of the view's height the object fills on load and on "Reset view"."""
-
-
-def camera_distance(extents_m: np.ndarray, fov_rad: float, share: float = OBJECT_VIEW_SHARE) -> float:
-    """Distance from the object's centre at which its bounding sphere spans ``share`` of a view of ``fov_rad``."""
-    radius = 0.5 * float(np.linalg.norm(extents_m))
-    return radius / (share * np.tan(0.5 * fov_rad))
 
 
 @dataclasses.dataclass(frozen=True)

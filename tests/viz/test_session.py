@@ -272,7 +272,7 @@ def test_check_grasp_measures_the_shown_hand_and_goes_stale_when_it_changes(sess
 
 def test_the_camera_frames_the_object_at_half_the_view_height(session) -> None:
     """On load and on "Reset view" the object's bounding sphere spans half the view's height (any object size)."""
-    from c2g_viz.session import camera_distance
+    from c2g_viz.render import camera_distance
 
     for extents in (np.array([0.1, 0.1, 0.1]), np.array([0.02, 0.03, 0.2])):
         fov = 1.3
