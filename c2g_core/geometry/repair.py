@@ -223,13 +223,21 @@ def _orient_outward(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     return mesh
 
 
+def manifold_union(meshes: list[trimesh.Trimesh]) -> trimesh.Trimesh:
+    """The manifold3d union of closed meshes (one mesh is returned as it is): the one union of c2g's meshes
+    (procedural shapes, the catalog's pybullet parts, uploads made of several bodies)."""
+    if len(meshes) == 1:
+        return meshes[0]
+    return trimesh.boolean.union(list(meshes), engine="manifold")
+
+
 def _union_bodies(mesh: trimesh.Trimesh) -> trimesh.Trimesh | None:
     """Union the connected components with manifold3d; None if that fails or is not closed."""
     bodies = mesh.split(only_watertight=False)
     if len(bodies) < 2 or not all(b.is_watertight for b in bodies):
         return None
     try:
-        union = trimesh.boolean.union([_orient_outward(b) for b in bodies], engine="manifold")
+        union = manifold_union([_orient_outward(b) for b in bodies])
     except Exception as err:  # manifold3d raises several error types on bad input
         logger.info("manifold union failed: %s", err)
         return None

@@ -21,7 +21,7 @@ from typing import Literal
 import numpy as np
 import trimesh
 
-from c2g_core.geometry.repair import cap_boundary_loops
+from c2g_core.geometry.repair import cap_boundary_loops, manifold_union
 from c2g_core.objects.procedural import PROCEDURAL_CATEGORIES, generate_procedural
 
 logger = logging.getLogger(__name__)
@@ -188,7 +188,7 @@ def _manifold_union(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
     if len(parts) == 1:
         return parts[0]
     try:
-        return trimesh.boolean.union(parts, engine="manifold")
+        return manifold_union(parts)
     except Exception as err:  # manifold3d raises plain exceptions on bad input
         raise ObjectMeshError(f"manifold union failed: {err}") from err
 

@@ -12,6 +12,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import trimesh
 
+from c2g_core.geometry.repair import manifold_union
+
 
 def orient_outward(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     """Flip the winding of a closed mesh whose signed volume is negative."""
@@ -150,10 +152,8 @@ def sweep_tube(
 
 
 def union(meshes: Sequence[trimesh.Trimesh]) -> trimesh.Trimesh:
-    """Return the manifold3d union of closed meshes."""
-    if len(meshes) == 1:
-        return meshes[0]
-    return trimesh.boolean.union(list(meshes), engine="manifold")
+    """Return the manifold3d union of closed meshes (:func:`~c2g_core.geometry.repair.manifold_union`)."""
+    return manifold_union(list(meshes))
 
 
 def difference(a: trimesh.Trimesh, b: trimesh.Trimesh) -> trimesh.Trimesh:
