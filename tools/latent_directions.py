@@ -33,7 +33,7 @@ def main() -> None:
     engine = GraspEngine.from_pretrained(args.checkpoint)
     ds = C2GSynthDataset("train", min_grasps_per_object=1)
     shards = set(range(0, len(ds.shard_paths), args.shard_stride))
-    rows = [i for i in range(len(ds)) if int(ds._index[i][0]) in shards]
+    rows = np.flatnonzero(np.isin(ds.shard_of_item, sorted(shards))).tolist()
     mus = []
     with torch.no_grad():
         for start in tqdm(range(0, len(rows), args.batch), desc="encoding train maps", unit="batch"):

@@ -221,6 +221,11 @@ class C2GSynthDataset(torch.utils.data.Dataset):
         return [s.path for s in self._shards]
 
     @property
+    def shard_of_item(self) -> np.ndarray:
+        """(len,) index into :attr:`shard_paths` of each item's shard."""
+        return self._index[:, 0].copy()
+
+    @property
     def object_ids(self) -> np.ndarray:
         """(len,) object id of every item, in item order."""
         return np.concatenate([s.object_id for s in self._shards])
