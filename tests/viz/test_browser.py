@@ -179,3 +179,37 @@ def test_compare_scrubs_pap_and_global_with_one_slider(viewer) -> None:
         np.testing.assert_allclose(session.nodes.compare_hand.vertices, glob.vertices[0], atol=1e-6)
         np.testing.assert_allclose(session.nodes.refined_hand.vertices, pap.vertices[0], atol=1e-6)
         assert "Compare at iteration 0" in session.panel.gui_parts_text.content
+
+
+def _ink_bands(gray: np.ndarray) -> list[tuple[int, int]]:
+    """Row ranges [start, end) that hold dark pixels, top to bottom."""
+    rows = (gray < 140).any(1)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], rows.astype(int), [0]])))
+    return list(zip(edges[::2], edges[1::2]))
+
+
+def _ink_runs(band: np.ndarray) -> list[int]:
+    """Widths (px) of the runs of inked columns of a band, runs closer than 6 px merged (one label each)."""
+    xs = np.flatnonzero((band < 140).any(0))
+    return [int(g[-1] - g[0] + 1) for g in np.split(xs, np.flatnonzero(np.diff(xs) > 5) + 1)] if len(xs) else []
+
+
+def test_the_plots_x_axis_reads_as_iteration_numbers(viewer) -> None:
+    """The rendered axis, read off a screenshot: the x tick labels are short numbers (uPlot's default time axis
+    would draw "12:00am"-style labels several times wider) and the axis title says "iteration"."""
+    _, session, page = viewer
+    if session.refinement is None:
+        page.locator(f'[id="{session.panel.gui_run._impl.uuid}"]').click()
+        wait_for(lambda: session.refinement is not None, timeout=120, what="the refinement")
+    time.sleep(1.0)
+    for title in ("Penetrating vertices per part", "Loss terms"):
+        plot = page.locator("div.uplot", has_text=title)
+        assert "iteration" in plot.inner_text()
+        img = iio.imread(io.BytesIO(plot.locator("canvas").first.screenshot()))[..., :3]
+        gray = img.astype(np.float64).mean(-1)
+        runs = [_ink_runs(gray[top:bottom]) for top, bottom in _ink_bands(gray)]
+        # the x axis title ("iteration") is the lowest band holding one word; the tick labels are the band above it
+        titles = [i for i, r in enumerate(runs) if len(r) == 1 and 35 <= r[0] <= 80 and i > 0]
+        assert titles, f"{title}: no x axis title found (ink runs per band: {runs})"
+        widths = runs[titles[-1] - 1]
+        assert len(widths) >= 3 and max(widths) <= 30, f"{title}: x tick labels of widths {widths} px"
