@@ -1,6 +1,6 @@
 """Screenshot the c2g-viz page with the shipped weights in headless Chromium (for the README).
 
-    .venv/bin/python tools/screenshot_viewer.py --compare --height 1500 --out docs/images/viewer.png   # the README shot
+    .venv/bin/python tools/screenshot_viewer.py --compare --height 1700 --out docs/images/viewer.png   # the README shot
 
 Needs Debian's chromium and the playwright Python package (no browser download).
 """
