@@ -39,7 +39,8 @@ class GraspActions:
         """Vertices, parameters and a description of the shown hand: the refined one at the current iteration when
         it is shown, else GraspNet's. Call under the lock."""
         view, t = self.refinement, self.iteration
-        if self.results is not None and self.panel.gui_show_result is not None and self.panel.gui_show_result.value:
+        if (self.results is not None and self.panel.gui_show_result is not None and self.panel.gui_show_result.value
+                and self.obj is self.results.obj):
             assert self.panel.gui_result is not None
             k = int(self.panel.gui_result.value)
             return self.results.hand_verts[k], {}, {"stage": "result", "grasp": k}

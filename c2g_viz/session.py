@@ -228,6 +228,7 @@ class ClientSession(GraspActions):
                 self._apply_frame(frame)
                 self._show_object_info()
             self._fit_camera()
+            self.show_result()
         self.worker.wake()  # pre-compute the new object's slider stops (a pending slider move still runs)
 
     def _load_bundled(self) -> None:
@@ -365,7 +366,8 @@ class ClientSession(GraspActions):
             k = int(np.clip(int(self.panel.gui_result.value), 0, len(self.results) - 1))
             with self.atomic():
                 self.result_nodes.vertices = self.results.hand_verts[k]
-                self.result_nodes.visible = bool(self.panel.gui_show_result.value)
+                # the folder's grasps belong to its object: hidden while another object is loaded
+                self.result_nodes.visible = bool(self.panel.gui_show_result.value) and self.obj is self.results.obj
                 assert self.panel.gui_result_info is not None
                 self.panel.gui_result_info.content = self.results.describe(k)
                 self._refresh_check()

@@ -12,6 +12,7 @@ import trimesh
 import viser
 
 from c2g_core.errors import UserInputError
+from c2g_core.geometry import load_object
 from c2g_viz.app import ViewerApp
 from c2g_viz.results import load_generated
 from c2g_viz.session import SessionConfig
@@ -83,6 +84,10 @@ def test_each_grasp_can_be_shown_and_checked_in_the_page(generated, engine) -> N
             wait_for(lambda: "grasp 2 of the folder" in panel.gui_check_text.content, timeout=120,
                      what="the check of grasp 2")  # fmt: skip
             assert "holds" in panel.gui_check_text.content.lower()
+            session.set_object(load_object("mug", num_points=256))  # another object: the folder's hands hide
+            assert not session.result_nodes.visible
+            with session.lock:
+                assert session._shown_hand()[2]["stage"] == "graspnet"
             browser.close()
     finally:
         server.stop()
