@@ -7,7 +7,9 @@ it keeps, for each query point ``q`` whose nearest reference is at ``d0 <= cutof
 within ``d0 + 2 * skin`` of it. While no reference point has moved more than ``skin`` since, the nearest one is
 among them (a point nearer now than the old nearest was at most ``d0 + skin`` away now, so at most ``d0 + 2 skin``
 then), and a query point without a list is still farther than the cut-off. A batch element whose references moved
-farther gets its lists rebuilt at that call; the others keep theirs.
+farther gets its lists rebuilt at that call; the others keep theirs. An element that outruns its lists within
+``FAST_MOVER_CALLS`` calls of building them is answered by a plain search for the next ``FRESH_CALLS`` calls, since
+a rebuild costs about three plain searches.
 
 Every call returns what :func:`~c2g_core.geometry.nn.nearest_points` with ``max_distance=cutoff`` returns for the
 same positions (up to float32 rounding among near-ties: the candidates are ranked in float32, the tree in float64).
@@ -30,6 +32,10 @@ DEFAULT_SKIN_M = 0.002
 but keep more candidates; 2 mm is the fastest for PAP on the bundled objects (docs/performance.md)."""
 
 
+FAST_MOVER_CALLS = 3
+"""An element whose lists go stale within this many calls of being built is a fast mover ..."""
+FRESH_CALLS = 10
+"""... and is searched afresh for this many calls before its lists are built again."""
 _REF_BITS = 21
 """Low bits of a candidate's ranking key that hold its reference index (up to 2M references)."""
 
@@ -66,6 +72,11 @@ class NeighbourList:
             (torch.zeros(3, 0), empty, empty, empty)
         ] * query.shape[0]
         self._flat: tuple[Tensor, Tensor, Tensor, Tensor] | None = None
+        self._built_at = np.zeros(query.shape[0], dtype=np.int64)  # call of each element's last build
+        self._fresh_until = np.zeros(query.shape[0], dtype=np.int64)  # searched afresh before this call
+        self._calls = 0
+        self.fresh_answers = 0
+        """Batch elements answered by a plain search so far (fast movers)."""
 
     def nearest(self, ref: Float[Tensor, "batch num_ref 3"]) -> NearestResult:
         """The nearest point of ``ref`` (the references' current positions) for every query point."""
@@ -74,14 +85,26 @@ class NeighbourList:
         if ref.shape[1] >= 1 << _REF_BITS:
             raise ValueError(f"NeighbourList handles up to {1 << _REF_BITS} reference points, got {ref.shape[1]}")
         ref_d = ref.detach()
+        self._calls += 1
         if self._ref0 is None or self._ref0.shape != ref_d.shape:
             stale = list(range(ref.shape[0]))
             self._ref0 = ref_d.clone()
         else:
-            moved = torch.linalg.vector_norm(ref_d - self._ref0, dim=-1).amax(dim=-1)
-            stale = torch.nonzero(moved > self.skin_m).flatten().tolist()
-        if stale:
-            self._rebuild(stale, ref_d)
+            moved = torch.linalg.vector_norm(ref_d - self._ref0, dim=-1).amax(dim=-1).numpy()
+            listed = self._fresh_until <= self._calls
+            stale = np.flatnonzero(listed & (moved > self.skin_m)).tolist()
+        fast = [b for b in stale if self._calls - self._built_at[b] <= FAST_MOVER_CALLS and self._built_at[b] > 0]
+        if fast:  # answered afresh for a while; their lists are dropped and rebuilt when that ends
+            self._fresh_until[fast] = self._calls + FRESH_CALLS
+            empty = torch.zeros(0, dtype=torch.long)
+            for b in fast:
+                self._lists[b] = (torch.zeros(3, 0), empty, empty, empty)
+                self._ref0[b] = np.inf
+            self._flat = None
+        rebuild = [b for b in stale if b not in fast]
+        if rebuild:
+            self._rebuild(rebuild, ref_d)
+            self._built_at[rebuild] = self._calls
         return self._answer(ref)
 
     # ---------------------------------------------------------------------------------------------- internals
@@ -139,5 +162,11 @@ class NeighbourList:
             idx_flat[active] = torch.where(near, nearest_ref, 0)
             far_flat[active] = ~near
         idx, far = idx_flat.reshape(b, n), far_flat.reshape(b, n)
+        fresh = np.flatnonzero(self._fresh_until > self._calls)
+        if len(fresh):
+            rows = torch.from_numpy(fresh)
+            plain = nearest_points(self.query[rows].detach(), ref[rows].detach(), max_distance=self.cutoff_m)
+            idx[rows], far[rows] = plain.idx, torch.isinf(plain.dists)
+            self.fresh_answers += len(fresh)
         dists = torch.linalg.vector_norm(self.query - gather_points(ref, idx), dim=-1)
         return NearestResult(dists=torch.where(far, torch.full_like(dists, np.inf), dists), idx=idx)

@@ -42,9 +42,6 @@ from c2g_core.structs import HandParams
 log = logging.getLogger(__name__)
 
 RefineMode = Literal["pap", "global", "none"]
-NEIGHBOUR_LIST_MIN_BATCH = 8
-"""Smallest batch for which ``RefineConfig.neighbour_lists=None`` uses the lists: 16 grasps of the mug refine 1.28x
-faster with them, a single grasp 0.88x as fast (`c2g bench --items pap_batched`, docs/performance.md)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,10 +83,10 @@ class RefineConfig:
     """Object points farther than this from every hand vertex are outside the hand, without a full search (must
     exceed the hand's half-thickness: the default hand's deepest interior point is 2.0 cm from a vertex). None
     searches every point."""
-    neighbour_lists: bool | None = None
+    neighbour_lists: bool = True
     """Answer the losses' nearest-vertex searches from neighbour lists that are rebuilt only when a grasp's hand has
-    moved more than the skin (exactly the answer of a fresh search at every step). None: for batches of 8 grasps or
-    more, where they are faster (docs/performance.md); False: always search afresh."""
+    moved more than the skin (exactly the answer of a fresh search at every step, faster; docs/performance.md).
+    False: search afresh at every step."""
     skin_m: float = DEFAULT_SKIN_M
     """How far (metres) the hand may move before a grasp's neighbour lists are rebuilt."""
 
@@ -253,8 +250,7 @@ def refine_grasp(
     opt = torch.optim.Adam(free, lr=cfg.lr) if steps else None
 
     searches = _Searches()
-    lists = cfg.neighbour_lists if cfg.neighbour_lists is not None else b >= NEIGHBOUR_LIST_MIN_BATCH
-    if lists and steps:
+    if cfg.neighbour_lists and steps:
         pts = points.float()
         searches = _Searches(NeighbourList(pts, cfg.interior_cutoff_m, cfg.skin_m),
                              NeighbourList(pts, contact_cutoff(), cfg.skin_m))  # fmt: skip

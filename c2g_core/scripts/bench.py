@@ -226,18 +226,17 @@ def bench_generate(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
 
 def bench_pap_batched(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
     """PAP on 16 grasps batched vs the same 16 one after another with batch size 1 (the official code's way), and
-    batched with a fresh nearest-vertex search at every step instead of the neighbour lists (the same result)."""
+    both with a fresh nearest-vertex search at every step instead of the neighbour lists (the same result)."""
     k, steps = (2, 2) if cfg.quick else (cfg.pap_grasps, cfg.steps)
     contact = engine.decode_contact(obj, engine.sample_latents(k, seed=2))
     pred = engine.predict_grasp(obj, contact)
-    auto = RefineConfig(mode="pap", steps=steps)  # the lists for the batch, a fresh search for one grasp at a time
-    lists = dataclasses.replace(auto, neighbour_lists=True)
-    fresh = dataclasses.replace(auto, neighbour_lists=False)
+    lists = RefineConfig(mode="pap", steps=steps)  # the default: neighbour lists
+    fresh = dataclasses.replace(lists, neighbour_lists=False)
 
-    def one(i: int) -> HandParams:
+    def one(i: int, cfg_: RefineConfig) -> HandParams:
         p = pred.params
         sub = HandParams(p.global_orient[i : i + 1], p.hand_pose[i : i + 1], p.transl[i : i + 1])
-        return engine.refine(obj, contact[i : i + 1], sub, record=False, cfg=auto).params
+        return engine.refine(obj, contact[i : i + 1], sub, record=False, cfg=cfg_).params
 
     def batched(cfg_: RefineConfig, out: list[HandParams]) -> Callable[[], None]:
         return lambda: out.append(engine.refine(obj, contact, pred.params, record=False, cfg=cfg_).params)
@@ -247,7 +246,8 @@ def bench_pap_batched(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict
     serial: list[list[HandParams]] = []
     t_b = time_calls(batched(lists, done), 1)
     t_f = time_calls(batched(fresh, done_fresh), 1, warmup=0)
-    t_s = time_calls(lambda: serial.append([one(i) for i in range(k)]), 1, warmup=0)
+    t_s = time_calls(lambda: serial.append([one(i, lists) for i in range(k)]), 1, warmup=0)
+    t_sf = time_calls(lambda: [one(i, fresh) for i in range(k)], 1, warmup=0)
 
     def diff(a: HandParams, b: HandParams) -> float:
         return max(float((getattr(a, n) - getattr(b, n)).abs().max()) for n in ("global_orient", "hand_pose", "transl"))
@@ -256,6 +256,7 @@ def bench_pap_batched(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict
     return {"grasps": k, "steps": steps, "batched": _stats(t_b), "serial": _stats(t_s), "ratio": t_s[0] / t_b[0],
             "max_abs_param_diff": diff(done[-1], s), "batched_fresh_search": _stats(t_f),
             "lists_speedup": t_f[0] / t_b[0], "lists_vs_fresh_max_abs_param_diff": diff(done[-1], done_fresh[-1]),
+            "serial_fresh_search": _stats(t_sf), "serial_lists_speedup": t_sf[0] / t_s[0],
             "target": "ratio >= 6, same results"}  # fmt: skip
 
 

@@ -21,11 +21,11 @@ def _walk(steps: int, step_m: float, seed: int = 0) -> list[torch.Tensor]:
     return out
 
 
-@pytest.mark.parametrize("cutoff", [0.02, None])
-def test_same_answer_as_a_fresh_search_at_every_step(cutoff: float | None) -> None:
+@pytest.mark.parametrize(("cutoff", "step_m"), [(0.02, 0.0001), (None, 0.0001), (0.02, 0.003)])
+def test_same_answer_as_a_fresh_search_at_every_step(cutoff: float | None, step_m: float) -> None:
     query = 0.06 * torch.randn(3, 300, 3, generator=torch.Generator().manual_seed(1))
     lists = NeighbourList(query, cutoff, skin_m=0.002)
-    refs = _walk(60, 0.0004)
+    refs = _walk(60, step_m)
     for ref in refs:
         ref = ref.requires_grad_(True)
         got = lists.nearest(ref)
@@ -37,15 +37,18 @@ def test_same_answer_as_a_fresh_search_at_every_step(cutoff: float | None) -> No
         g_got = torch.autograd.grad(got.dists[finite].sum(), ref)[0]
         g_want = torch.autograd.grad(want.dists[finite].sum(), ref)[0]
         torch.testing.assert_close(g_got, g_want)
-    # 0.4 mm steps against a 2 mm skin: every element is rebuilt a few times, far fewer than once per step
-    assert 3 <= lists.rebuilds < 3 * 60 / 2
+    if step_m < 0.002:  # slow steps against a 2 mm skin: every element is rebuilt a few times, far fewer than
+        assert 3 <= lists.rebuilds < 3 * 60 / 2 and lists.fresh_answers == 0  # once per step
+    else:  # 3 mm steps outrun any list: mostly plain searches, with a rebuild after each stretch of them
+        assert lists.fresh_answers > 3 * 60 / 2 and lists.rebuilds < 3 * 60 / 4
 
 
 def test_only_the_elements_that_moved_are_rebuilt() -> None:
     query = 0.05 * torch.randn(2, 100, 3, generator=torch.Generator().manual_seed(2))
     ref = 0.05 * torch.randn(2, 80, 3, generator=torch.Generator().manual_seed(3))
     lists = NeighbourList(query, 0.03, skin_m=0.002)
-    lists.nearest(ref)
+    for _ in range(5):  # built, then still for a while (a fast mover would be searched afresh instead)
+        lists.nearest(ref)
     assert lists.rebuilds == 2
     moved = ref.clone()
     moved[1] += torch.tensor([0.003, 0.0, 0.0])  # past the skin: element 1 only
