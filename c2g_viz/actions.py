@@ -73,9 +73,8 @@ class GraspActions:
         finally:
             if note is not None:
                 note.remove()
-        which = ("GraspNet hand" if info["stage"] == "graspnet" else f"grasp {info['grasp']} of the folder"
-                 if info["stage"] == "result" else f"refined hand ({info['mode']}, iteration {info['iteration']})")
-        # fmt: skip
+        which = {"graspnet": "GraspNet hand", "result": f"grasp {info.get('grasp')} of the folder",
+                 "refined": f"refined hand ({info.get('mode')}, iteration {info.get('iteration')})"}[info["stage"]]
         text = (f"**{which}**  \n{checks.describe(0)}  \n*Holds: Vol < 5 cm³ and SD < 2 cm (the paper's rule, one "
                 f"simulation); robustly when it also holds in at least {checks.min_hold_rate:.0%} of the "
                 f"{checks.runs} perturbed simulations.*")  # fmt: skip

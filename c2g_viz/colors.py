@@ -12,8 +12,6 @@ from scipy.spatial import cKDTree
 _HEAT_STOPS = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
 _HEAT_RGB = np.array([[70, 90, 160], [60, 170, 200], [250, 220, 60], [245, 120, 30], [200, 20, 30]], dtype=np.float64)
 
-OBJECT_RGB = (205, 205, 212)
-"""Neutral colour of the object surface under the contact points."""
 RAW_HAND_RGB = (235, 185, 150)
 """GraspNet's (unrefined) hand."""
 REFINED_HAND_RGB = (120, 190, 235)

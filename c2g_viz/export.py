@@ -54,8 +54,7 @@ def frame_scenes(
         hv = None if hand_vertices is None else hand_vertices[t]
         scenes.append(FrameScene(
             object_vertices=np.asarray(obj.vertices), object_faces=np.asarray(obj.faces),
-            object_rgb=contact_to_rgb(to_vertices(c)), points=np.zeros((0, 3)), point_rgb=np.zeros((0, 3), np.uint8),
-            hand_vertices=hv, hand_faces=hand_faces,
+            object_rgb=contact_to_rgb(to_vertices(c)), hand_vertices=hv, hand_faces=hand_faces,
             hand_rgb=None if hv is None else np.tile(np.array(hand_rgb, np.uint8), (len(hv), 1)),
         ))  # fmt: skip
     return scenes

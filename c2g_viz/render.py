@@ -31,8 +31,6 @@ class FrameScene:
     object_vertices: np.ndarray  # (Vo, 3)
     object_faces: np.ndarray  # (Fo, 3)
     object_rgb: np.ndarray  # (Vo, 3) per-vertex colours
-    points: np.ndarray  # (N, 3) contact points, drawn as dots
-    point_rgb: np.ndarray  # (N, 3)
     hand_vertices: np.ndarray | None  # (V, 3)
     hand_faces: np.ndarray | None  # (F, 3)
     hand_rgb: np.ndarray | None  # (V, 3)
@@ -142,8 +140,6 @@ class _PyrenderRenderer:
         s = pr.Scene(bg_color=[1.0, 1.0, 1.0, 1.0], ambient_light=[0.35, 0.35, 0.35])
         obj = trimesh.Trimesh(scene.object_vertices, scene.object_faces, vertex_colors=scene.object_rgb, process=False)
         s.add(pr.Mesh.from_trimesh(obj, smooth=True))
-        if len(scene.points):
-            s.add(pr.Mesh.from_points(np.asarray(scene.points, np.float32), colors=scene.point_rgb / 255.0))
         if scene.hand_vertices is not None:
             hand = trimesh.Trimesh(scene.hand_vertices, scene.hand_faces, vertex_colors=scene.hand_rgb, process=False)
             s.add(pr.Mesh.from_trimesh(hand, smooth=True))

@@ -3,7 +3,8 @@
 Layout: ``/object/mesh`` (the surface, coloured by the contact map carried from the sampled points to its vertices)
 and ``/object/contact`` (the sampled points themselves, hidden unless asked for);
 ``/grasp/raw/<part>`` and ``/grasp/refined/<part>`` (the hand split into palm + five fingers, each sub-mesh
-sharing all hand vertices, so one finger can be coloured on its own).
+sharing all hand vertices, so one finger can be coloured on its own); ``/grasp/compare`` (the global optimisation of
+"Compare") and ``/grasp/result`` (a grasp of a ``--grasps`` folder).
 """
 
 from __future__ import annotations

@@ -29,9 +29,7 @@ from c2g_core.geometry.nn import NearestResult, gather_points, nearest_points
 
 DEFAULT_SKIN_M = 0.002
 """How far (metres) references may move before a batch element's lists are rebuilt. Larger skins rebuild less often
-but keep more candidates; 2 mm is the fastest for PAP on the bundled objects (docs/performance.md)."""
-
-
+but keep more candidates to compare at every call."""
 FAST_MOVER_CALLS = 3
 """An element whose lists go stale within this many calls of being built is a fast mover ..."""
 FRESH_CALLS = 10
@@ -60,7 +58,7 @@ class NeighbourList:
         self.cutoff_m = cutoff_m
         self.skin_m = skin_m
         self.rebuilds = 0
-        """Batch elements whose lists were (re)built so far (each costs about two plain searches)."""
+        """Batch elements whose lists were (re)built so far (each costs about three plain searches)."""
         self._cpu = query.device.type == "cpu"
         self._query64 = query.detach().to(torch.float64).numpy() if self._cpu else None
         self._query_flat = query.detach().reshape(-1, 3)

@@ -185,8 +185,6 @@ def _validate(mesh: trimesh.Trimesh, object_id: str) -> None:
 
 def _manifold_union(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
     """Union closed parts with manifold3d; raise ``ObjectMeshError`` on failure."""
-    if len(parts) == 1:
-        return parts[0]
     try:
         return manifold_union(parts)
     except Exception as err:  # manifold3d raises plain exceptions on bad input

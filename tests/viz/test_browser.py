@@ -83,6 +83,20 @@ def set_number(page, handle, value) -> None:
     box.press("Enter")
 
 
+def scrub_to(page, session, t: int) -> None:
+    """Type iteration ``t`` into the page's slider until the session shows it. The slider's new range reaches the page
+    a moment after a refinement; an entry typed before that is dropped, so type again."""
+    end = time.monotonic() + 60.0
+    while session.iteration != t:
+        if time.monotonic() > end:
+            raise TimeoutError("timed out waiting for the iteration slider")
+        set_number(page, session.panel.gui_iteration, t)
+        try:
+            wait_for(lambda: session.iteration == t, timeout=3.0, what="the iteration slider")
+        except TimeoutError:
+            continue
+
+
 def test_page_shows_the_mug_and_the_hand(viewer, tmp_path) -> None:
     _, session, page = viewer
     img = canvas_shot(page, tmp_path / "page.png")
@@ -119,17 +133,7 @@ def test_refinement_then_iteration_changes_the_hand(viewer) -> None:
         pass
     last = np.array(session.nodes.refined_hand.vertices)
     assert session.nodes.refined_hand.visible
-    # The slider's new range reaches the page a moment after the result; an entry typed before that is dropped, so
-    # type again until the session has it.
-    end = time.monotonic() + 60.0
-    while session.iteration != 0:
-        if time.monotonic() > end:
-            raise TimeoutError("timed out waiting for the iteration slider")
-        set_number(page, session.panel.gui_iteration, 0)
-        try:
-            wait_for(lambda: session.iteration == 0, timeout=3.0, what="the iteration slider")
-        except TimeoutError:
-            continue
+    scrub_to(page, session, 0)
     first = np.array(session.nodes.refined_hand.vertices)
     assert np.abs(first - last).max() > 1e-5
     np.testing.assert_allclose(first, session.refinement.vertices[0], atol=1e-6)
@@ -166,15 +170,7 @@ def test_compare_scrubs_pap_and_global_with_one_slider(viewer) -> None:
     pap, glob = session.refinement, session.comparison
     assert (pap.mode, glob.mode) == ("pap", "global") and session.nodes.compare_hand.visible
     np.testing.assert_allclose(session.nodes.compare_hand.vertices, glob.vertices[-1], atol=1e-6)
-    end = time.monotonic() + 60.0
-    while session.iteration != 0:  # the slider's new range reaches the page a moment after the result
-        if time.monotonic() > end:
-            raise TimeoutError("timed out waiting for the iteration slider")
-        set_number(page, session.panel.gui_iteration, 0)
-        try:
-            wait_for(lambda: session.iteration == 0, timeout=3.0, what="the iteration slider")
-        except TimeoutError:
-            continue
+    scrub_to(page, session, 0)
     with session.lock:
         np.testing.assert_allclose(session.nodes.compare_hand.vertices, glob.vertices[0], atol=1e-6)
         np.testing.assert_allclose(session.nodes.refined_hand.vertices, pap.vertices[0], atol=1e-6)
