@@ -6,6 +6,7 @@ object frame; per-object data (point tensor, SDF grid, ContactCVAE condition fea
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import logging
 import threading
@@ -17,8 +18,10 @@ from typing import Literal
 import numpy as np
 import torch
 from jaxtyping import Float
+from torch import Tensor
 
 from c2g_core.assets import DEFAULT_CHECKPOINT_DIR
+from c2g_core.device import DeviceSpec, resolve_device
 from c2g_core.errors import UserInputError
 from c2g_core.geometry.objects import ObjectMesh
 from c2g_core.geometry.sdf import SdfGrid, build_sdf_grid
@@ -116,6 +119,9 @@ class EngineConfig:
     """Object surface points sampled for the networks and the contact maps."""
     sdf_resolution: int = 64
     """Resolution of the object SDF grid used by the refinement losses."""
+    device: DeviceSpec = "auto"
+    """Where the networks and the refinement run: auto (a CUDA GPU when torch sees one), cpu or cuda. Inputs and
+    outputs stay numpy either way; the simulation always runs on the CPU."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -144,7 +150,7 @@ def load_hand(spec: str) -> HandModel:
 
 def load_engine(cfg: EngineConfig = EngineConfig()) -> GraspEngine:
     """The engine of ``cfg``: its weights and hand loaded, its SDF resolution set."""
-    engine = GraspEngine.from_pretrained(cfg.checkpoint, hand=load_hand(cfg.hand))
+    engine = GraspEngine.from_pretrained(cfg.checkpoint, hand=load_hand(cfg.hand), device=resolve_device(cfg.device))
     engine.sdf_resolution = cfg.sdf_resolution
     return engine
 
@@ -153,16 +159,24 @@ class GraspEngine:
     """Stage 1 (ContactCVAE), stage 2 (GraspNet) and stage 3 (refinement) behind one object.
 
     Thread-safe: calls are serialised by an internal lock, so one engine can serve several viewer clients.
+
+    Device: the networks, the refinement and their hand run on ``device``; every input and output is numpy (or a
+    CPU tensor), and ``hand`` is the CPU copy of the hand for callers that need its faces or parts.
     """
 
     def __init__(
         self, hand: HandModel, cvae: ContactCVAE, graspnet: GraspNet, param2mesh: Param2Mesh | None = None,
         *, sdf_resolution: int = 64, max_cached_objects: int = 16, latent_directions: LatentDirections | None = None,
+        device: torch.device | str = "cpu",
     ) -> None:  # fmt: skip
+        self.device = torch.device(device)
         self.hand = hand.eval()
-        self.cvae = cvae.eval()
-        self.graspnet = graspnet.eval()
-        self.param2mesh = param2mesh.eval() if param2mesh is not None else None
+        """The hand on the CPU (faces, parts and vertices for numpy callers)."""
+        self._hand = self.hand if self.device.type == "cpu" else copy.deepcopy(self.hand).to(self.device)
+        """The hand the computation poses, on ``device`` (the networks carry it too)."""
+        self.cvae = cvae.to(self.device).eval()
+        self.graspnet = graspnet.to(self.device).eval()
+        self.param2mesh = param2mesh.to(self.device).eval() if param2mesh is not None else None
         self.sdf_resolution = sdf_resolution
         self.latent_directions = latent_directions
         """Principal directions of the training maps' latent codes (shipped beside the weights; None if absent)."""
@@ -171,9 +185,12 @@ class GraspEngine:
         self.lock = threading.RLock()
 
     @classmethod
-    def from_pretrained(cls, checkpoint_dir: str | Path | None = None, hand: HandModel | None = None) -> GraspEngine:
+    def from_pretrained(
+        cls, checkpoint_dir: str | Path | None = None, hand: HandModel | None = None,
+        device: torch.device | str = "cpu",
+    ) -> GraspEngine:  # fmt: skip
         """Load the shipped weights (``assets/checkpoints``) or those in ``checkpoint_dir``, with the default hand
-        unless ``hand`` is given."""
+        unless ``hand`` is given, onto ``device``."""
         from c2g_core.checkpoint import load_model
 
         directory = Path(checkpoint_dir) if checkpoint_dir is not None else DEFAULT_CHECKPOINT_DIR
@@ -189,13 +206,27 @@ class GraspEngine:
                 + hint
             )
         hand = hand if hand is not None else default_hand()
+        device = torch.device(device)
+        # The networks carry their hand to their device; the engine's public hand stays on the CPU.
+        net_hand = hand if device.type == "cpu" else copy.deepcopy(hand)
         cvae = load_model(directory / CHECKPOINT_FILES["contact"])
-        grasp = load_model(directory / CHECKPOINT_FILES["grasp"], hand=hand)
+        grasp = load_model(directory / CHECKPOINT_FILES["grasp"], hand=net_hand)
         p2m_path = directory / CHECKPOINT_FILES["param2mesh"]
-        p2m = load_model(p2m_path, hand=hand) if p2m_path.is_file() else None
+        p2m = load_model(p2m_path, hand=net_hand) if p2m_path.is_file() else None
         assert isinstance(cvae, ContactCVAE) and isinstance(grasp, GraspNet)
-        return cls(hand, cvae, grasp, p2m if isinstance(p2m, Param2Mesh) else None,
-                   latent_directions=load_latent_directions(directory))
+        engine = cls(hand, cvae, grasp, p2m if isinstance(p2m, Param2Mesh) else None,
+                     latent_directions=load_latent_directions(directory), device=device)
+        if device.type != "cpu":
+            engine._hand = net_hand  # already on the device with the networks
+        return engine
+
+    def _tensor(self, array: np.ndarray) -> Tensor:
+        """A float32 tensor of ``array`` on the engine's device."""
+        return torch.as_tensor(np.asarray(array, dtype=np.float32)).to(self.device)
+
+    def _params_to_device(self, params: HandParams) -> HandParams:
+        fields = (getattr(params, n).float() for n in ("global_orient", "hand_pose", "transl"))
+        return HandParams(*fields).to(self.device)
 
     # ------------------------------------------------------------------ per-object data
     def _prepare(self, obj: ObjectMesh) -> _ObjectCache:
@@ -203,11 +234,11 @@ class GraspEngine:
         if key in self._cache and self._cache[key][0] is obj:
             self._cache.move_to_end(key)
             return self._cache[key][1]
-        points = torch.as_tensor(np.array(obj.points, dtype=np.float32))[None]
+        points = self._tensor(np.array(obj.points, dtype=np.float32))[None]
         with torch.no_grad():
             cond = self.cvae.condition(points)
-        normals = torch.as_tensor(np.array(obj.normals, dtype=np.float32))[None]
-        sdf = build_sdf_grid(obj, resolution=self.sdf_resolution)
+        normals = self._tensor(np.array(obj.normals, dtype=np.float32))[None]
+        sdf = build_sdf_grid(obj, resolution=self.sdf_resolution).to(self.device)
         entry = _ObjectCache(points=points, normals=normals, sdf=sdf, condition=cond)
         self._cache[key] = (obj, entry)
         while len(self._cache) > self._max_cached:
@@ -228,18 +259,18 @@ class GraspEngine:
         """Posterior mean z of contact maps given on the object's sampled points."""
         with self.lock, torch.no_grad():
             c = self._prepare(obj)
-            contact_t = torch.as_tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
+            contact_t = self._tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
             mu, _ = self.cvae.encode(c.points.expand(len(contact_t), -1, -1), contact_t)
-            return mu.numpy()
+            return mu.cpu().numpy()
 
     def decode_contact(self, obj: ObjectMesh, z: Float[np.ndarray, "k latent_dim"]) -> np.ndarray:
         """Contact maps C′ (k, N) in [0, 1] on the object's sampled points for latent codes ``z``."""
         with self.lock, torch.no_grad():
             c = self._prepare(obj)
-            z_t = torch.as_tensor(np.asarray(z, dtype=np.float32)).reshape(-1, self.latent_dim)
+            z_t = self._tensor(np.asarray(z, dtype=np.float32)).reshape(-1, self.latent_dim)
             k = z_t.shape[0]
             cond = ConditionFeatures(c.condition.local.expand(k, -1, -1), c.condition.global_feat.expand(k, -1))
-            return self.cvae.decode(cond, z_t).numpy()
+            return self.cvae.decode(cond, z_t).cpu().numpy()
 
     @staticmethod
     def interpolate(
@@ -261,9 +292,9 @@ class GraspEngine:
         """GraspNet's hand for each contact map (object frame)."""
         with self.lock, torch.no_grad():
             c = self._prepare(obj)
-            contact_t = torch.as_tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
+            contact_t = self._tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
             pred = self.graspnet(c.points.expand(len(contact_t), -1, -1), contact_t)
-            return GraspPrediction(params=pred.params.detach(), vertices=pred.vertices.numpy())
+            return GraspPrediction(params=pred.params.detach().cpu(), vertices=pred.vertices.cpu().numpy())
 
     @property
     def num_hypotheses(self) -> int:
@@ -277,14 +308,15 @@ class GraspEngine:
         index of the one :meth:`predict_grasp` returns (lowest consistency + penetration against the map)."""
         with self.lock, torch.no_grad():
             c = self._prepare(obj)
-            contact_t = torch.as_tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
+            contact_t = self._tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
             points = c.points.expand(len(contact_t), -1, -1)
             pred = self.graspnet.forward_all(points, contact_t)
             if self.num_hypotheses == 1:
                 best = np.zeros(len(contact_t), dtype=np.int64)
             else:
-                best = self.graspnet.hypothesis_scores(points, contact_t, pred).argmin(dim=1).numpy()
-            return GraspPrediction(params=pred.params.detach(), vertices=pred.vertices.numpy()), best
+                best = self.graspnet.hypothesis_scores(points, contact_t, pred).argmin(dim=1).cpu().numpy()
+            vertices = pred.vertices.cpu().numpy()
+            return GraspPrediction(params=pred.params.detach().cpu(), vertices=vertices), best
 
     def predict_param2mesh(self, obj: ObjectMesh, k: int, seed: int) -> GraspPrediction:
         """The Param2Mesh baseline: hands sampled directly from its latent space."""
@@ -292,15 +324,16 @@ class GraspEngine:
             raise RuntimeError("no Param2Mesh weights were loaded (param2mesh.safetensors)")
         with self.lock, torch.no_grad():
             c = self._prepare(obj)
-            g = torch.Generator().manual_seed(int(seed))
+            g = torch.Generator(self.device).manual_seed(int(seed))
             pred = self.param2mesh.sample(c.points, k, generator=g)
-            return GraspPrediction(params=pred.params.detach(), vertices=pred.vertices.numpy())
+            return GraspPrediction(params=pred.params.detach().cpu(), vertices=pred.vertices.cpu().numpy())
 
     def hand_vertices(self, params: HandParams) -> np.ndarray:
         """Pose the engine's hand from absolute parameters."""
+        p = self._params_to_device(params)
         with torch.no_grad():
-            hp = self.hand.hand_pose_from_full(params.hand_pose.float())
-            return self.hand(params.global_orient.float(), hp, transl=params.transl.float()).vertices.numpy()
+            hp = self._hand.hand_pose_from_full(p.hand_pose)
+            return self._hand(p.global_orient, hp, transl=p.transl).vertices.cpu().numpy()
 
     # ------------------------------------------------------------------ stage 3
     def refine(
@@ -315,22 +348,24 @@ class GraspEngine:
         cfg = _with_overrides(cfg, mode, steps)
         with self.lock:
             c = self._prepare(obj)
-            contact_t = torch.as_tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
+            contact_t = self._tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
             k = contact_t.shape[0]
-            full = HandParams(params.global_orient.float(), params.hand_pose.float(), params.transl.float())
+            full = self._params_to_device(params)
             # The optimiser works on the hand's own pose parametrisation (PCA/mean handled by the model).
-            hp = self.hand.hand_pose_from_full(full.hand_pose)
-            res = refine_grasp(self.hand, HandParams(full.global_orient, hp, full.transl), c.points.expand(k, -1, -1),
+            hp = self._hand.hand_pose_from_full(full.hand_pose)
+            res = refine_grasp(self._hand, HandParams(full.global_orient, hp, full.transl), c.points.expand(k, -1, -1),
                                contact_t, c.sdf, cfg, record=record, on_step=on_step,
                                normals=c.normals.expand(k, -1, -1))  # fmt: skip
             out = res.params
-            absolute = HandParams(out.global_orient, self.hand.full_hand_pose(out.hand_pose), out.transl)
+            absolute = HandParams(out.global_orient.cpu(), self.hand.full_hand_pose(out.hand_pose.cpu()),
+                                  out.transl.cpu())  # fmt: skip
             traj = res.trajectory
             if traj is not None:  # the recorded poses are absolute too
                 t, b = traj.hand_pose.shape[:2]
                 hp_abs = self.hand.full_hand_pose(torch.as_tensor(traj.hand_pose).reshape(t * b, -1))
                 traj = dataclasses.replace(traj, hand_pose=hp_abs.reshape(t, b, 45).numpy())
-            return dataclasses.replace(res, params=absolute, trajectory=traj)
+            return dataclasses.replace(res, params=absolute, trajectory=traj, active_blocks=res.active_blocks.cpu(),
+                                       diverged=res.diverged.cpu())  # fmt: skip
 
     # ------------------------------------------------------------------ everything
     def synthesize(

@@ -30,6 +30,13 @@ class HandParams:
     def detach(self) -> "HandParams":
         return HandParams(self.global_orient.detach(), self.hand_pose.detach(), self.transl.detach())
 
+    def to(self, device: torch.device | str) -> "HandParams":
+        """The same poses on ``device``."""
+        return HandParams(self.global_orient.to(device), self.hand_pose.to(device), self.transl.to(device))
+
+    def cpu(self) -> "HandParams":
+        return self.to("cpu")
+
     def to_numpy(self) -> dict[str, np.ndarray]:
         return {k: getattr(self, k).detach().cpu().numpy() for k in ("global_orient", "hand_pose", "transl")}
 

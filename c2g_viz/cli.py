@@ -15,8 +15,10 @@ from c2g_core.atomic import write_bytes_atomic
 from c2g_core.errors import ArgumentError, user_errors_as_one_line
 from c2g_core.pipeline import EngineConfig
 from c2g_core.refine import RefineConfig
+from c2g_core.scripts import help_text
 from c2g_viz.refinement_view import VIEWER_REFINE
 
+help_text.install()
 log = logging.getLogger("c2g_viz")
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
@@ -57,8 +59,8 @@ class VizConfig:
     shadows: bool = True
     """Shadows in the browser view (turn off for slow software-GL browsers)."""
     refine: RefineConfig = VIEWER_REFINE
-    """Refinement settings of "Run refinement": the paper's plus a hand-in-object weight of 10 (the panel's initial
-    "Steps" and "Hand-in-object weight"; the panel sets the mode and the selection rule)."""
+    """Refinement settings of "Run refinement": the paper's plus a hand-in-object weight of 10 (the panel's
+    initial "Steps" and "Hand-in-object weight"; the panel sets the mode and the selection rule)."""
     engine: Annotated[EngineConfig, tyro.conf.arg(name="")] = EngineConfig()
     """Weights and hand."""
 

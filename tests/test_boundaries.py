@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -36,3 +37,21 @@ def test_cli_help(cmd: list[str]) -> None:
     exe = Path(sys.executable).parent / cmd[0]
     out = subprocess.run([str(exe), *cmd[1:]], check=True, capture_output=True, text=True)
     assert "usage" in out.stdout.lower()
+
+
+def test_help_paragraphs_are_not_broken_at_the_docstrings_line_ends() -> None:
+    """A field docstring spans several source lines; --help must get it as one paragraph (tyro 1.0.17 kept the
+    breaks: see c2g_core/scripts/help_text.py)."""
+    from tyro import _docstrings
+
+    import c2g_core.scripts  # noqa: F401  (installs the fix, as every c2g command does)
+    from c2g_core.pipeline import EngineConfig
+
+    text = _docstrings.get_field_docstring(EngineConfig, "device", ())
+    assert text is not None and "\n" not in text and "Inputs and outputs stay numpy" in text
+    exe = Path(sys.executable).parent / "c2g"
+    out = subprocess.run([str(exe), "generate", "--help"], check=True, capture_output=True, text=True,
+                         env={**os.environ, "COLUMNS": "80"}).stdout  # fmt: skip
+    block = out[out.index("--device") : out.index("(default: auto)")]
+    lines = [ln.strip("│ ") for ln in block.splitlines()[1:]]
+    assert not any(ln.endswith("Inputs and") for ln in lines), f"broken at the source line end: {lines}"

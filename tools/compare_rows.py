@@ -2,6 +2,7 @@
 
     python tools/compare_rows.py docs/results/test/results.json --a wo-pap --b pap --metric vol_cm3
     python tools/compare_rows.py OLD/results.json --against docs/results/test/results.json --a pap --metric success
+    python tools/compare_rows.py docs/results/test_robust/results.json --a wo-pap --b pap --metric expected_success
 
 With ``--against``, row ``--a`` of the first file is compared with row ``--b`` (default: the same row) of the
 second, e.g. the same row under two sets of weights.
@@ -19,6 +20,13 @@ from pathlib import Path
 import numpy as np
 
 from c2g_core.evaluation import row_names
+from c2g_core.metrics.success import MAX_VOL_CM3
+
+
+def _metric(grasp: dict, name: str) -> float:
+    if name == "expected_success":
+        return float(grasp["hold_rate"]) if grasp["vol_cm3"] < MAX_VOL_CM3 else 0.0
+    return float(grasp[name])
 
 
 def main() -> None:
@@ -27,7 +35,9 @@ def main() -> None:
     ap.add_argument("--a", default="wo-pap", help="row key of the baseline (default: wo-pap)")
     ap.add_argument("--b", default=None, help="row key compared with it (default: pap, or --a with --against)")
     ap.add_argument("--against", type=Path, default=None, help="a second results.json that holds row --b")
-    ap.add_argument("--metric", default="vol_cm3", help="per-grasp field (default: vol_cm3)")
+    ap.add_argument("--metric", default="vol_cm3",
+                    help="per-grasp field (default: vol_cm3), or expected_success: the grasp's share of E-GSR "
+                         "(its hold rate where vol < 5 cm³, else 0)")  # fmt: skip
     ap.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     args = ap.parse_args()
     args.b = args.b or (args.a if args.against else "pap")
@@ -38,7 +48,7 @@ def main() -> None:
         grasps = json.loads(files[side].read_text())["grasps"]
         if key not in {g["row"] for g in grasps}:
             raise SystemExit(f"{files[side]}: no row '{key}' (rows: {sorted({g['row'] for g in grasps})})")
-        val.update({(side, g["object"], g["index"]): float(g[args.metric]) for g in grasps if g["row"] == key})
+        val.update({(side, g["object"], g["index"]): _metric(g, args.metric) for g in grasps if g["row"] == key})
     pairs = sorted((o, i) for (r, o, i) in val if r == "a" and ("b", o, i) in val)
     a = np.array([val[("a", o, i)] for o, i in pairs])
     b = np.array([val[("b", o, i)] for o, i in pairs])

@@ -30,8 +30,9 @@ class EvalConfig:
     """Evaluate the pipeline and its ablations on an object set."""
 
     objects: tuple[str, ...] = ("test",)
-    """A C2G-Synth split (train/val/test; GT grasps from --grasps-root), a folder (the `c2g data export` layout
-    <id>/object.obj + grasps.npz with GT grasps, or plain mesh files), or mesh files / bundled object names."""
+    """A C2G-Synth split (train/val/test; GT grasps from --grasps-root), a folder (the `c2g data export` layout,
+    one <id>/object.obj + grasps.npz with GT grasps per object, or plain mesh files), or mesh files / bundled object
+    names."""
     grasps_per_object: int = 16
     """Generated grasps K per object and row (and at most K GT grasps per object)."""
     out: Path = Path("out/eval")
@@ -46,8 +47,8 @@ class EvalConfig:
     """Evaluate only the first N objects."""
     rows: tuple[RowKey | str, ...] = PAPER_ROWS
     """Rows to run (GT rows only on objects with GT grasps; param2mesh only with its weights). pap-ranked (not in
-    the paper, not run by default): --candidates PAP hands per kept hand, the best K kept (as c2g generate
-    --candidates does)."""
+    the paper, not run by default) makes --candidates PAP hands per kept hand and keeps the best K,
+    as `c2g generate --candidates` does."""
     candidates: int = 4
     """Hands made per kept hand in the pap-ranked row."""
     refine: RefineConfig = RefineConfig()

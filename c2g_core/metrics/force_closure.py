@@ -50,8 +50,8 @@ class ForceClosureConfig:
     num_edges: int = 8
     """Edges per friction cone."""
     threshold_m: float = 0.004
-    """A hand vertex is in contact if its signed distance to the object is at most this, metres
-    (penetrating vertices included)."""
+    """A hand vertex is in contact if its signed distance to the object is at most this many metres (penetrating
+    vertices included)."""
     torsion_m: float = 0.0
     """Soft-finger torsional friction moment per unit normal force, metres (0: hard contacts)."""
 

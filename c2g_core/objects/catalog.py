@@ -68,8 +68,8 @@ class CatalogConfig:
     )  # fmt: skip
     """Extra train objects, `(category or "blob", count)`, drawn after the objects above from a random stream of
     their own and appended to train, so the objects above, their order and their shards are the same with or
-    without them. The shipped extension adds objects of the categories the physics filter passes most often
-    (docs/dataset_card.md, "Per category")."""
+    without them. The shipped extension adds objects of the categories the physics filter passes most often (see
+    docs/dataset_card.md, "Per category")."""
 
 
 @dataclasses.dataclass(frozen=True)

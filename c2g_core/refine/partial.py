@@ -190,6 +190,11 @@ def _loss_terms(
     return terms, verts
 
 
+def _numpy(t: Tensor) -> np.ndarray:
+    """A detached CPU copy of ``t`` as numpy (for the recorded trajectory)."""
+    return t.detach().cpu().numpy().copy()
+
+
 def _weighted(terms: dict[str, Tensor], cfg: RefineConfig) -> Tensor:
     total = cfg.w_cst * terms["consistency"] + cfg.w_ptr * terms["penetration"] + cfg.w_reg * terms["regulariser"]
     if cfg.w_hand_sdf > 0:
@@ -228,7 +233,7 @@ def refine_grasp(
     if cfg.w_grip > 0 and normals is None:
         raise ValueError("RefineConfig.w_grip > 0 needs the object normals: pass normals= to refine_grasp")
     init = [params.global_orient.detach().float(), params.hand_pose.detach().float(), params.transl.detach().float()]
-    b = init[0].shape[0]
+    b, device = init[0].shape[0], init[0].device
     parts = hand.parts
     with torch.no_grad():
         v0 = hand(init[0], init[1], transl=init[2]).vertices
@@ -236,16 +241,16 @@ def refine_grasp(
     if cfg.mode == "pap":
         blocks = select_blocks(pen0.counts, cfg.selection)
     elif cfg.mode == "global":
-        blocks = torch.ones(b, NUM_BLOCKS, dtype=torch.bool)
+        blocks = torch.ones(b, NUM_BLOCKS, dtype=torch.bool, device=device)
     elif cfg.mode == "none":
-        blocks = torch.zeros(b, NUM_BLOCKS, dtype=torch.bool)
+        blocks = torch.zeros(b, NUM_BLOCKS, dtype=torch.bool, device=device)
     else:
         raise ValueError(f"unknown refinement mode {cfg.mode!r}; use 'pap', 'global' or 'none'")
     m_go, m_tr, m_hp = parameter_masks(blocks)
     masks = [m_go, m_hp, m_tr]
     free = [p.clone().requires_grad_(True) for p in init]
     last_good = [p.detach().clone() for p in init]
-    diverged = torch.zeros(b, dtype=torch.bool)
+    diverged = torch.zeros(b, dtype=torch.bool, device=device)
     steps = cfg.steps if cfg.mode != "none" and bool(blocks.any()) else 0
     opt = torch.optim.Adam(free, lr=cfg.lr) if steps else None
 
@@ -262,14 +267,14 @@ def refine_grasp(
             return
         pen = part_penetration(verts.detach(), parts, sdf, cfg.inside_margin_m)
         for key, value in zip(("go", "hp", "tr"), free):
-            rec[key].append(value.detach().numpy().copy())
-        rec["counts"].append(pen.counts.numpy())
-        rec["depth"].append(pen.depth_m.numpy())
-        rec["inside"].append(points_inside_per_part(points, verts.detach(), hand, cfg.interior_cutoff_m).numpy())
-        rec["blocks"].append(blocks.numpy().copy())
+            rec[key].append(_numpy(value))
+        rec["counts"].append(_numpy(pen.counts))
+        rec["depth"].append(_numpy(pen.depth_m))
+        rec["inside"].append(_numpy(points_inside_per_part(points, verts.detach(), hand, cfg.interior_cutoff_m)))
+        rec["blocks"].append(_numpy(blocks))
         for name, value in terms.items():
-            rec_losses.setdefault(name, []).append(value.detach().numpy().copy())
-        rec_losses.setdefault("total", []).append(_weighted(terms, cfg).detach().numpy().copy())
+            rec_losses.setdefault(name, []).append(_numpy(value))
+        rec_losses.setdefault("total", []).append(_numpy(_weighted(terms, cfg)))
 
     terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record, normals, searches)
     _record(terms, verts)

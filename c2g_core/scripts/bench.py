@@ -27,6 +27,7 @@ import torch
 import trimesh
 import tyro
 
+from c2g_core.device import resolve_device
 from c2g_core.geometry import load_object
 from c2g_core.geometry.contact import compute_contact_map
 from c2g_core.hand import HandModel, default_hand
@@ -118,7 +119,8 @@ def build_engine(cfg: BenchConfig) -> tuple[Any, str]:
     preset = "smoke" if cfg.quick else "cpu"
     torch.manual_seed(0)
     hand = default_hand()
-    engine = GraspEngine(hand, ContactCVAE(CONTACT_MODELS[preset]), GraspNet(GRASP_MODELS[preset], hand))
+    engine = GraspEngine(hand, ContactCVAE(CONTACT_MODELS[preset]), GraspNet(GRASP_MODELS[preset], hand),
+                         device=resolve_device(cfg.engine.device))  # fmt: skip
     return engine, f"random-init networks of the '{preset}' training preset (no trained weights found)"
 
 
@@ -434,6 +436,7 @@ def run_bench(cfg: BenchConfig) -> dict:
     report: dict[str, Any] = {
         "meta": {"quick": cfg.quick, "weights": weights, "object": obj.name, "torch": torch.__version__,
                  "threads": torch.get_num_threads(), "machine": platform.processor() or platform.machine(),
+                 "device": torch.cuda.get_device_name(engine.device) if engine.device.type == "cuda" else "cpu",
                  "note": "wall-clock medians on a shared machine; other processes' load affects them, ratios less so",
                  "config": {"steps": cfg.steps, "ks": list(cfg.ks), "pap_grasps": cfg.pap_grasps,
                             "repeats": cfg.repeats}},

@@ -50,8 +50,8 @@ class RejudgeConfig:
     seed: int = 0
     """Seed of the perturbation set."""
     min_hold_rate: float = 0.5
-    """Hold rate (−z) a grasp needs before its palm-out test runs (at most the grasp set's bar,
-    :data:`~c2g_core.data.store.DEFAULT_MIN_HOLD_RATE`, so every grasp that may be kept has both rates)."""
+    """Hold rate (−z) a grasp needs before its palm-out test runs (at most the grasp set's bar, so every grasp that
+    may be kept has both rates)."""
     workers: int = 2
     """Worker processes (objects run in parallel); 0 runs in this process."""
     progress: bool = True

@@ -75,7 +75,7 @@ class SynthConfig:
     """Leave these object ids out of their shards (after sharding, so every other object keeps its shard)."""
     out: Path | None = None
     """Output root (required: the shipped dataset is assets/data/grasps); shards go to
-    `<out>/<split>/shard_<i>_of_<n>.npz`."""
+    OUT/SPLIT/shard_I_of_N.npz."""
     work_dir: Path | None = None
     """Folder of per-object checkpoints; `<out>/.partial` when None."""
     catalog: Path = DEFAULT_CATALOG_PATH

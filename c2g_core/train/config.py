@@ -6,6 +6,7 @@ import dataclasses
 from pathlib import Path
 from typing import Literal
 
+from c2g_core.device import DeviceSpec
 from c2g_core.networks.contact_cvae import ContactCVAEConfig
 from c2g_core.networks.graspnet import GraspNetConfig
 from c2g_core.networks.param2mesh import Param2MeshConfig
@@ -22,8 +23,8 @@ class TrainerConfig:
     lr: float = 1e-4
     """Adam learning rate (the peak rate under a schedule)."""
     lr_schedule: Literal["constant", "cosine"] = "constant"
-    """'constant' (the paper), or 'cosine': linear warm-up over `warmup_steps`, then cosine decay to
-    `min_lr_ratio`·lr at the last step (of `max_steps`, or of `epochs`)."""
+    """'constant' (the paper), or 'cosine': linear warm-up over --trainer.warmup-steps, then cosine decay to
+    min-lr-ratio × lr at the last step (of --trainer.max-steps, or of --trainer.epochs)."""
     warmup_steps: int = 0
     """Linear warm-up steps of the cosine schedule."""
     min_lr_ratio: float = 0.05
@@ -34,8 +35,8 @@ class TrainerConfig:
     """Factor on the model's KL weight from the end of the `kl_ramp` on; e.g. start 0, end 1 is a KL warm-up,
     start 1, end 10 pulls the posterior back to the prior late in training."""
     kl_ramp: tuple[float, float] = (0.0, 1.0)
-    """Fractions of the run (of `max_steps`, or of `epochs`) over which the KL factor goes linearly from
-    `kl_factor_start` to `kl_factor_end`."""
+    """Fractions of the run (of --trainer.max-steps, or of --trainer.epochs) over which the KL factor goes linearly
+    from --trainer.kl-factor-start to --trainer.kl-factor-end."""
     weight_decay: float = 0.0
     """Adam weight decay (the paper: none; the official code: 5e-4)."""
     epochs: int = 130
@@ -50,7 +51,7 @@ class TrainerConfig:
     """Autocast the networks to bfloat16 (hand layer, geometry and losses stay float32). 'auto': bf16 where the
     hardware computes it natively (a CUDA GPU with bf16, a CPU that oneDNN runs bf16 on), float32 elsewhere, where
     emulated bf16 is much slower than float32 (docs/performance.md)."""
-    device: Literal["auto", "cpu", "cuda"] = "auto"
+    device: DeviceSpec = "auto"
     """Where to train; auto picks CUDA (the LOCAL_RANK GPU under torchrun) when available."""
     threads: int | None = None
     """torch CPU threads (None: torch's default)."""

@@ -23,6 +23,7 @@ from torch.utils.data import DataLoader, Dataset, default_collate
 
 from c2g_core import checkpoint as ckpt
 from c2g_core.atomic import write_atomic
+from c2g_core.device import resolve_device
 from c2g_core.losses.total import total_loss
 from c2g_core.structs import GraspSample
 from c2g_core.train.augment import augment_batch, wrist_position
@@ -141,8 +142,8 @@ class Trainer:
         self.rank, local_rank, self.world = dist_info()
         if self.tcfg.threads:
             torch.set_num_threads(self.tcfg.threads)
-        use_cuda = self.tcfg.device == "cuda" or (self.tcfg.device == "auto" and torch.cuda.is_available())
-        self.device = torch.device(f"cuda:{local_rank}" if use_cuda else "cpu")
+        self.device = resolve_device(self.tcfg.device, index=local_rank)
+        use_cuda = self.device.type == "cuda"
         self.model = model.to(self.device)
         self.train_set, self.val_set = train_set, val_set
         self.contact_model = contact_model.to(self.device).eval() if contact_model is not None else None
