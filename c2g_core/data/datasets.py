@@ -32,7 +32,7 @@ import torch
 from c2g_core.assets import DEFAULT_GRASPS_ROOT
 from c2g_core.data.export import points_seed
 from c2g_core.data.formats import DatasetFormatError, DatasetNotFoundError, atomic_save_npy, atomic_save_npz
-from c2g_core.data.store import grasp_set_mask, list_shards
+from c2g_core.data.store import GRASP_SET_MIN_HOLD_RATE, grasp_set_mask, list_shards, robust_mask
 from c2g_core.data.store import min_grasps_per_object as split_min_grasps
 from c2g_core.geometry.contact import compute_contact_map
 from c2g_core.geometry.sampling import sample_surface_points
@@ -135,6 +135,9 @@ class C2GSynthDataset(torch.utils.data.Dataset):
         transform: Optional ``GraspSample -> GraspSample`` applied to each item (e.g. augmentation).
         min_grasps_per_object: Leave out objects with fewer grasps (default: the split's grasp-set rule,
             :func:`~c2g_core.data.store.min_grasps_per_object`, 20 for val and test; 1 keeps every grasp).
+        min_hold_rate: Leave out re-judged grasps whose robust hold rates (both tests) are below this; grasps of
+            shards that were not re-judged stay. The object minimum counts the grasps that remain. Default: the
+            grasp sets' bar, :data:`~c2g_core.data.store.GRASP_SET_MIN_HOLD_RATE`; None keeps every grasp.
 
     Raises:
         DatasetNotFoundError: The split folder is missing or holds no shard (the message says how to make it).
@@ -153,6 +156,7 @@ class C2GSynthDataset(torch.utils.data.Dataset):
         cache_dir: str | Path | None = None,
         transform: Callable[[GraspSample], GraspSample] | None = None,
         min_grasps_per_object: int | None = None,
+        min_hold_rate: float | None = GRASP_SET_MIN_HOLD_RATE,
     ) -> None:
         self.split = split
         self.split_dir = Path(root) / split
@@ -175,8 +179,9 @@ class C2GSynthDataset(torch.utils.data.Dataset):
             recipes.update({r.object_id: r for r in split_recipes})
         self._recipes = recipes
         read = [(path, *_read_shard(path)) for path in shard_paths]
+        robust = [robust_mask(data, min_hold_rate) for _, data, _ in read]
         min_grasps = split_min_grasps(split) if min_grasps_per_object is None else int(min_grasps_per_object)
-        all_ids = np.concatenate([data["object_id"].astype(str) for _, data, _ in read])
+        all_ids = np.concatenate([data["object_id"].astype(str)[ok] for (_, data, _), ok in zip(read, robust)])
         in_set = set(all_ids[grasp_set_mask(all_ids, min_grasps)[0]].tolist())
         if not in_set:
             raise DatasetNotFoundError(
@@ -184,8 +189,9 @@ class C2GSynthDataset(torch.utils.data.Dataset):
                 f"(the split's grasp-set rule); pass min_grasps_per_object=1 to use every grasp"
             )
         self.min_grasps_per_object = min_grasps
+        self.min_hold_rate = min_hold_rate
         self._shards: list[_Shard] = []
-        for path, data, models in read:
+        for (path, data, models), passes in zip(read, robust):
             if models and models != [self.hand.name]:
                 raise ValueError(
                     f"{path}: the grasps were made for the hand model(s) {models}, but the dataset poses "
@@ -195,7 +201,7 @@ class C2GSynthDataset(torch.utils.data.Dataset):
             unknown = sorted(set(ids) - set(recipes))
             if unknown:
                 raise DatasetFormatError(f"{path}: objects {unknown[:5]} are not in the catalog {catalog}")
-            keep = np.isin(ids, list(in_set))
+            keep = np.isin(ids, list(in_set)) & passes
             data = {k: v[keep] for k, v in data.items() if np.ndim(v) > 0 and len(v) == len(keep)}
             ids = ids[keep]
             k = ids.shape[0]

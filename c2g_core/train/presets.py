@@ -60,8 +60,8 @@ PARAM2MESH_MODELS = {
 _TRAINERS = {"paper": PAPER_TRAINER, "cpu": CPU_TRAINER, "smoke": SMOKE_TRAINER}
 _DESCRIPTIONS = {
     "paper": "The paper's settings: N = 2048, full PointNet with input and feature T-Nets, 130 epochs (for a GPU).",
-    "cpu": "What fits a 2-core CPU: no T-Nets, N = 1024, 512-d global feature, bf16 autocast, 30 epochs, Adam 1e-3 "
-           "with warm-up and cosine decay.",
+    "cpu": "What fits a 2-core CPU: no T-Nets, N = 1024, 512-d global feature, 30 epochs, Adam 1e-3 with warm-up "
+           "and cosine decay; bf16 autocast only where the hardware runs bf16 natively, float32 elsewhere.",
     "smoke": "Two steps of tiny networks on built-in synthetic data (tests and CI).",
 }
 

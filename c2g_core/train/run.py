@@ -51,9 +51,11 @@ def build_datasets(cfg: AnyTrainConfig, hand: HandModel) -> tuple[Dataset, Datas
     from c2g_core.data.formats import DatasetNotFoundError
 
     n = cfg.trainer.num_points or 2048
-    train_set = C2GSynthDataset("train", root=cfg.data, hand=hand, num_points=n, seed=cfg.trainer.seed)
+    train_set = C2GSynthDataset("train", root=cfg.data, hand=hand, num_points=n, seed=cfg.trainer.seed,
+                                min_hold_rate=cfg.min_hold_rate)  # fmt: skip
     try:
-        val_set: Dataset | None = C2GSynthDataset("val", root=cfg.data, hand=hand, num_points=n, seed=cfg.trainer.seed)
+        val_set: Dataset | None = C2GSynthDataset("val", root=cfg.data, hand=hand, num_points=n,
+                                                  seed=cfg.trainer.seed, min_hold_rate=cfg.min_hold_rate)  # fmt: skip
     except DatasetNotFoundError as err:
         logger.warning("%s: training without validation", err)
         val_set = None

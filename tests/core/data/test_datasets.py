@@ -39,7 +39,8 @@ def _grasp_params(hand, recipe, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return go, hp, (side + [0.002, 0, 0] - tip).astype(np.float32)
 
 
-def _write_shard(path: Path, hand, rows: list, hand_model: str = "default", drop: str | None = None) -> None:
+def _write_shard(path: Path, hand, rows: list, hand_model: str = "default", drop: str | None = None,
+                 hold: tuple[list, list] | None = None) -> None:  # fmt: skip
     rng = np.random.default_rng(0)
     params = [_grasp_params(hand, RECIPES[i], rng) for i in rows]
     k = len(rows)
@@ -57,6 +58,8 @@ def _write_shard(path: Path, hand, rows: list, hand_model: str = "default", drop
         "eps": np.full(k, 0.01, np.float32),
         "meta_json": np.array(json.dumps({"seed": 0})),
     }
+    if hold is not None:  # re-judged: robust hold rates under gravity −z and palm-out
+        arrays["hold_rate"], arrays["hold_rate_palm"] = (np.asarray(h, np.float32) for h in hold)
     if drop:
         arrays.pop(drop)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -200,3 +203,24 @@ def test_val_and_test_hold_only_objects_with_20_grasps(hand, tmp_path) -> None:
     with pytest.raises(DatasetNotFoundError, match=r"no object has 30 or more grasps.*min_grasps_per_object=1"):
         C2GSynthDataset("val", root=root, catalog=catalog, hand=hand, cache_dir=tmp_path / "c",
                         min_grasps_per_object=30)  # fmt: skip
+
+
+def test_the_robust_filter_drops_grasps_that_do_not_hold_and_keeps_unjudged_shards(hand, tmp_path) -> None:
+    root = tmp_path / "grasps"
+    catalog = tmp_path / "objects.json"
+    write_entries(catalog, [CatalogEntry(r, "train", (0.1, 0.1, 0.1), 1e-4, 100) for r in RECIPES])
+    nan = float("nan")
+    # row 1 fails under −z, row 2 palm-out, row 3 was judged under −z only (its palm-out test never ran)
+    _write_shard(root / "train" / "shard_000_of_002.npz", hand, [0, 0, 1, 1, 1],
+                 hold=([1.0, 0.5, 1.0, 0.25, 0.875], [0.75, 1.0, 0.625, nan, 1.0]))  # fmt: skip
+    _write_shard(root / "train" / "shard_001_of_002.npz", hand, [1, 1])  # not re-judged
+    kw = dict(root=root, catalog=catalog, hand=hand, num_points=N, cache_dir=tmp_path / "c")
+    assert len(C2GSynthDataset("train", min_hold_rate=None, **kw)) == 7
+    ds = C2GSynthDataset("train", min_hold_rate=0.75, **kw)
+    assert len(ds) == 4  # rows 0 and 4 of the judged shard, both of the other
+    assert ds.object_ids.tolist().count(RECIPES[0].object_id) == 1
+    ids = np.array([RECIPES[i].object_id for i in (0, 1, 1, 1)])
+    np.testing.assert_array_equal(np.sort(ds.object_ids), np.sort(ids))
+    # the object minimum counts what the filter leaves: the can keeps one grasp, so a minimum of 2 drops it
+    assert set(C2GSynthDataset("train", min_hold_rate=0.75, min_grasps_per_object=2, **kw).object_ids) == {
+        RECIPES[1].object_id}
