@@ -84,8 +84,9 @@ def _depends_on(m: str) -> set[str]:
 
 def test_no_two_modules_import_each_other() -> None:
     deps = {m: _depends_on(m) for m in MODULES}
-    pairs = sorted({tuple(sorted((a, b))) for a in deps for b in deps[a] if a in deps.get(b, set())
-                    and not MODULES[a][0].name == "__init__.py" and not MODULES[b][0].name == "__init__.py"})  # fmt: skip
+    packages = {m for m in MODULES if MODULES[m][0].name == "__init__.py"}  # re-exports are not mutual imports
+    pairs = sorted({tuple(sorted((a, b))) for a in deps for b in deps[a]
+                    if a in deps.get(b, set()) and not {a, b} & packages})  # fmt: skip
     assert not pairs, pairs
 
 
