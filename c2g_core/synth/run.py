@@ -391,7 +391,11 @@ def config_from_meta(meta: dict, **speed) -> SynthConfig:
     if meta.get("version") != SYNTH_VERSION:
         raise ValueError(f"the shard was made by synthesis version {meta.get('version')!r}, this is {SYNTH_VERSION!r}")
     cfg = dataclasses.replace(_dataclass_from_json(SynthConfig, meta["config"]), **speed)
-    if content_config(cfg) != meta["config"]:
+    recorded = json.loads(json.dumps(meta["config"]))
+    if cfg.filter.robust_runs == 0:  # some versions recorded the unused robust settings of a single-run filter
+        for k in ROBUST_FILTER_FIELDS:
+            recorded["filter"].pop(k, None)
+    if content_config(cfg) != recorded:
         raise ValueError("the recorded settings do not round-trip through SynthConfig")
     return cfg
 

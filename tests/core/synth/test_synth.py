@@ -341,6 +341,11 @@ def test_verify_regenerates_a_shard_from_its_recorded_settings(smoke_shard: Path
         synth_run.config_from_meta({**meta, "version": "c2g-synth-0"})
     with pytest.raises(ValueError, match="no field"):
         synth_run.config_from_meta({**meta, "config": {**meta["config"], "brand_new_knob": 1}})
+    # a single-run shard of a version that also recorded the (unused) robust settings still verifies
+    assert "robust_runs" not in meta["config"]["filter"]  # a single-run filter records none of them
+    older = {**meta["config"], "filter": {**meta["config"]["filter"], "robust_runs": 0, "robust_seed": 0,
+                                          "min_hold_rate": 0.75}}  # fmt: skip
+    assert synth_run.config_from_meta({**meta, "config": older}) == synth_run.config_from_meta(meta)
 
 
 def test_export_format(smoke_shard: Path, hand, tmp_path: Path) -> None:
