@@ -60,11 +60,13 @@ def camera_distance(extents_m: np.ndarray, fov_rad: float, share: float = OBJECT
     return radius / (share * np.tan(0.5 * fov_rad))
 
 
-def object_camera(object_extents_m: np.ndarray, others: np.ndarray, yfov: float = np.pi / 4) -> Camera:
-    """The explorer's view, for offscreen frames: looking at the (centred) object from :data:`VIEW_DIRECTION` so that
-    it fills :data:`OBJECT_VIEW_SHARE` of the height, or farther back if ``others`` (e.g. every hand vertex of
+def object_camera(
+    object_extents_m: np.ndarray, others: np.ndarray, yfov: float = np.pi / 4, direction: np.ndarray | None = None
+) -> Camera:  # fmt: skip
+    """Looking at the (centred) object from ``direction`` (default :data:`VIEW_DIRECTION`, the explorer's view) so
+    that it fills :data:`OBJECT_VIEW_SHARE` of the height, or farther back if ``others`` (e.g. every hand vertex of
     every frame) would not fit otherwise."""
-    d = np.asarray(VIEW_DIRECTION, dtype=np.float64)
+    d = np.asarray(VIEW_DIRECTION if direction is None else direction, dtype=np.float64)
     d /= np.linalg.norm(d)
     pts = np.asarray(others, dtype=np.float64).reshape(-1, 3)
     dist = camera_distance(np.asarray(object_extents_m), yfov)
@@ -227,12 +229,30 @@ def open_renderer(width: int, height: int, backend: Backend = "auto") -> FrameRe
     return _MatplotlibRenderer(width, height)
 
 
+HAND_VIEW_AZIMUTH_OFFSET_RAD = np.deg2rad(35.0)
+"""How far round from straight at the hands the offscreen camera looks (a three-quarter view of hand and object)."""
+
+
+def hand_facing_direction(hand_vertices: np.ndarray) -> np.ndarray:
+    """A view direction from the object towards the side its hands are on: the azimuth of the hands' mean position
+    turned by :data:`HAND_VIEW_AZIMUTH_OFFSET_RAD`, at :data:`VIEW_DIRECTION`'s elevation; the explorer's view when
+    the hands sit right above or below the object's centre."""
+    base = np.asarray(VIEW_DIRECTION, dtype=np.float64)
+    c = np.asarray(hand_vertices, dtype=np.float64).reshape(-1, 3).mean(axis=0)
+    if np.hypot(c[0], c[1]) < 1e-3:
+        return base
+    azimuth = np.arctan2(c[1], c[0]) - HAND_VIEW_AZIMUTH_OFFSET_RAD
+    horizontal = np.hypot(base[0], base[1])
+    return np.array([horizontal * np.cos(azimuth), horizontal * np.sin(azimuth), base[2]])
+
+
 def render_frames(scenes: list[FrameScene], size: int, backend: Backend = "auto") -> tuple[list[np.ndarray], str]:
-    """Render ``scenes`` with one camera, the explorer's view (:func:`object_camera`) pulled back until every hand
-    fits; return the frames and the backend used."""
+    """Render ``scenes`` with one camera from the side the hands are on (:func:`hand_facing_direction`; the
+    explorer's view without hands), pulled back until every hand fits; return the frames and the backend used."""
     hands = [s.hand_vertices for s in scenes if s.hand_vertices is not None]
     extents = np.ptp(np.asarray(scenes[0].object_vertices), axis=0)
-    cam = object_camera(extents, np.concatenate(hands) if hands else np.zeros((0, 3)))
+    every = np.concatenate(hands) if hands else np.zeros((0, 3))
+    cam = object_camera(extents, every, direction=hand_facing_direction(every) if hands else None)
     with _RENDER_LOCK:
         r = open_renderer(size, size, backend)
         try:

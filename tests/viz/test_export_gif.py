@@ -46,3 +46,17 @@ def test_missing_weights_is_a_clear_error(tmp_path) -> None:
     res = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=120)
     assert res.returncode == 2 and "c2g-viz: error: no trained weights" in res.stderr and "c2g train" in res.stderr
     assert "Traceback" not in res.stderr
+
+
+def test_offscreen_frames_look_from_the_side_the_hands_are_on() -> None:
+    from c2g_viz.render import VIEW_DIRECTION, hand_facing_direction, object_camera
+
+    for side in ([0.0, 0.12, 0.0], [-0.1, -0.05, 0.02], [0.08, -0.1, 0.0]):
+        hands = np.asarray(side) + np.random.default_rng(0).normal(0, 0.01, (500, 3))
+        cam = object_camera(np.array([0.1, 0.1, 0.12]), hands, direction=hand_facing_direction(hands))
+        eye_xy, hand_xy = cam.eye[:2], np.asarray(side[:2])
+        cos = eye_xy @ hand_xy / (np.linalg.norm(eye_xy) * np.linalg.norm(hand_xy))
+        assert np.isclose(cos, np.cos(np.deg2rad(35.0)), atol=0.05), side  # three-quarter view of the hands' side
+        assert np.isclose(cam.eye[2] / np.linalg.norm(cam.eye), VIEW_DIRECTION[2] / np.linalg.norm(VIEW_DIRECTION))
+    above = np.random.default_rng(1).normal(0, 0.005, (100, 3)) + [0, 0, 0.2]
+    np.testing.assert_allclose(hand_facing_direction(above), VIEW_DIRECTION)
