@@ -161,7 +161,8 @@ class GraspEngine:
     Thread-safe: calls are serialised by an internal lock, so one engine can serve several viewer clients.
 
     Device: the networks, the refinement and their hand run on ``device``; every input and output is numpy (or a
-    CPU tensor), and ``hand`` is the CPU copy of the hand for callers that need its faces or parts.
+    CPU tensor), and ``hand`` is a CPU copy of the hand for callers that need its faces or parts (on a GPU, the
+    hand object passed in goes to the device with the networks that carry it).
     """
 
     def __init__(
@@ -170,13 +171,13 @@ class GraspEngine:
         device: torch.device | str = "cpu",
     ) -> None:  # fmt: skip
         self.device = torch.device(device)
-        self.hand = hand.eval()
+        self.hand = (hand if self.device.type == "cpu" else copy.deepcopy(hand).cpu()).eval()
         """The hand on the CPU (faces, parts and vertices for numpy callers)."""
-        self._hand = self.hand if self.device.type == "cpu" else copy.deepcopy(self.hand).to(self.device)
-        """The hand the computation poses, on ``device`` (the networks carry it too)."""
         self.cvae = cvae.to(self.device).eval()
-        self.graspnet = graspnet.to(self.device).eval()
+        self.graspnet = graspnet.to(self.device).eval()  # takes its hand (``hand`` itself, usually) to the device
         self.param2mesh = param2mesh.to(self.device).eval() if param2mesh is not None else None
+        self._hand = graspnet.hand
+        """The hand the computation poses, on ``device`` (GraspNet's)."""
         self.sdf_resolution = sdf_resolution
         self.latent_directions = latent_directions
         """Principal directions of the training maps' latent codes (shipped beside the weights; None if absent)."""
@@ -206,19 +207,13 @@ class GraspEngine:
                 + hint
             )
         hand = hand if hand is not None else default_hand()
-        device = torch.device(device)
-        # The networks carry their hand to their device; the engine's public hand stays on the CPU.
-        net_hand = hand if device.type == "cpu" else copy.deepcopy(hand)
         cvae = load_model(directory / CHECKPOINT_FILES["contact"])
-        grasp = load_model(directory / CHECKPOINT_FILES["grasp"], hand=net_hand)
+        grasp = load_model(directory / CHECKPOINT_FILES["grasp"], hand=hand)
         p2m_path = directory / CHECKPOINT_FILES["param2mesh"]
-        p2m = load_model(p2m_path, hand=net_hand) if p2m_path.is_file() else None
+        p2m = load_model(p2m_path, hand=hand) if p2m_path.is_file() else None
         assert isinstance(cvae, ContactCVAE) and isinstance(grasp, GraspNet)
-        engine = cls(hand, cvae, grasp, p2m if isinstance(p2m, Param2Mesh) else None,
-                     latent_directions=load_latent_directions(directory), device=device)
-        if device.type != "cpu":
-            engine._hand = net_hand  # already on the device with the networks
-        return engine
+        return cls(hand, cvae, grasp, p2m if isinstance(p2m, Param2Mesh) else None,
+                   latent_directions=load_latent_directions(directory), device=device)
 
     def _tensor(self, array: np.ndarray) -> Tensor:
         """A float32 tensor of ``array`` on the engine's device."""
