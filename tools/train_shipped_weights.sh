@@ -5,6 +5,8 @@
 # Step budgets are those of the shipped weights (CONTACT_STEPS, GRASP_STEPS, P2M_STEPS override them); extra
 # arguments are passed to every `c2g train` call, e.g. --trainer.threads 2; CONTACT_ARGS, GRASP_ARGS and P2M_ARGS
 # go to one stage only, e.g. CONTACT_ARGS="--trainer.kl-factor-end 10 --trainer.kl-ramp 0.5 1" (model card).
+# On the robust grasp set (re-judged grasps that hold in at least 75 % of both robust tests):
+#   bash tools/train_shipped_weights.sh --min-hold-rate 0.75
 # Interrupted? Rerun with RESUME=1.
 set -euo pipefail
 cd "$(dirname "$0")/.."
