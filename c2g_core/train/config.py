@@ -24,8 +24,8 @@ class TrainerConfig:
     lr: float = 1e-4
     """Adam learning rate (the peak rate under a schedule)."""
     lr_schedule: Literal["constant", "cosine"] = "constant"
-    """'constant' (the paper), or 'cosine': linear warm-up over --trainer.warmup-steps, then cosine decay to
-    --trainer.min-lr-ratio × lr at the last step (of --trainer.max-steps, or of --trainer.epochs)."""
+    """'constant' (the paper), or 'cosine': linear warm-up over --trainer.warmup-steps, then cosine decay to a
+    rate of --trainer.min-lr-ratio × lr at the last step (of --trainer.max-steps, or of --trainer.epochs)."""
     warmup_steps: int = 0
     """Linear warm-up steps of the cosine schedule."""
     min_lr_ratio: float = 0.05
