@@ -55,3 +55,29 @@ def test_help_paragraphs_are_not_broken_at_the_docstrings_line_ends() -> None:
     block = out[out.index("--device") : out.index("(default: auto)")]
     lines = [ln.strip("│ ") for ln in block.splitlines()[1:]]
     assert not any(ln.endswith("Inputs and") for ln in lines), f"broken at the source line end: {lines}"
+
+
+def test_no_field_docstring_line_starts_where_tyro_would_break_it() -> None:
+    """tyro keeps a docstring's line break before a line that starts with something other than a letter (it reads
+    that as a list or a code line), so a continuation line of a field docstring must start with a letter."""
+    import dataclasses
+    import importlib
+    import inspect
+    import pkgutil
+
+    from tyro import _docstrings
+
+    import c2g_core
+    import c2g_viz
+
+    bad = []
+    for pkg in (c2g_core, c2g_viz):
+        for info in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + "."):
+            module = importlib.import_module(info.name)
+            for name, obj in vars(module).items():
+                if not (inspect.isclass(obj) and dataclasses.is_dataclass(obj) and obj.__module__ == module.__name__):
+                    continue
+                for field, doc in _docstrings.parse_docstring_from_object(obj).items():
+                    bad += [f"{module.__name__}.{name}.{field}: {line.strip()[:50]!r}" for line in doc.split("\n")[1:]
+                            if line.strip() and not line.strip()[0].isalpha()]  # fmt: skip
+    assert not bad, "\n".join(bad)
