@@ -113,6 +113,13 @@ def test_commands_that_write_into_assets_need_an_explicit_destination(args) -> N
     assert "--out" in proc.stderr or "--root" in proc.stderr
 
 
+@pytest.mark.parametrize("sub", [["verify"], ["rejudge", "--shards"]])
+def test_a_missing_shard_file_is_one_line_before_any_work(sub, tmp_path) -> None:
+    missing = tmp_path / "shard_000_of_001.npz"
+    proc = _run([sys.executable, "-m", "c2g_core.scripts.main", "data", *sub, str(missing)])
+    _one_line(proc, str(missing), "no such shard file")
+
+
 def test_a_hand_the_weights_were_not_trained_for_is_refused(tmp_path) -> None:
     from c2g_core.hand.mano import DEFAULT_HAND_PATH, read_mano_dict, write_mano_npz
 
