@@ -12,7 +12,9 @@ farther gets its lists rebuilt at that call; the others keep theirs. An element 
 a rebuild costs about three plain searches.
 
 Every call returns what :func:`~c2g_core.geometry.nn.nearest_points` with ``max_distance=cutoff`` returns for the
-same positions (up to float32 rounding among near-ties: the candidates are ranked in float32, the tree in float64).
+same positions: the candidates are ranked in float64, as the KD-tree ranks them (ranking them in float32 once picked
+another of two vertices at nearly the same distance, and 200 refinement steps amplified that to millimetres).
+Among candidates at exactly the same float64 distance the lowest index wins.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ FAST_MOVER_CALLS = 3
 FRESH_CALLS = 10
 """... and is searched afresh for this many calls before its lists are built again."""
 _REF_BITS = 21
-"""Low bits of a candidate's ranking key that hold its reference index (up to 2M references)."""
+"""References per batch element are limited to 2**_REF_BITS (2M)."""
 
 
 class NeighbourList:
@@ -62,12 +64,13 @@ class NeighbourList:
         self._cpu = query.device.type == "cpu"
         self._query64 = query.detach().to(torch.float64).numpy() if self._cpu else None
         self._query_flat = query.detach().reshape(-1, 3)
+        self._query_flat64 = self._query_flat.double()
         self._ref0: Tensor | None = None  # (B, M, 3) reference positions when each element's lists were built
         empty = torch.zeros(0, dtype=torch.long)
         # per batch element: candidate pairs as (query xyz (3, P), global query index (P,), global reference index
         # (P,)) and the global indices of its queries that have candidates (A,)
         self._lists: list[tuple[Tensor, Tensor, Tensor, Tensor]] = [
-            (torch.zeros(3, 0), empty, empty, empty)
+            (torch.zeros(3, 0, dtype=torch.float64), empty, empty, empty)
         ] * query.shape[0]
         self._flat: tuple[Tensor, Tensor, Tensor, Tensor] | None = None
         self._built_at = np.zeros(query.shape[0], dtype=np.int64)  # call of each element's last build
@@ -96,7 +99,7 @@ class NeighbourList:
             self._fresh_until[fast] = self._calls + FRESH_CALLS
             empty = torch.zeros(0, dtype=torch.long)
             for b in fast:
-                self._lists[b] = (torch.zeros(3, 0), empty, empty, empty)
+                self._lists[b] = (torch.zeros(3, 0, dtype=torch.float64), empty, empty, empty)
                 self._ref0[b] = np.inf
             self._flat = None
         rebuild = [b for b in stale if b not in fast]
@@ -126,7 +129,7 @@ class NeighbourList:
         built = [build(b) for b in stale]  # one after the other: faster than threads here (the lists hold the GIL)
         for b, (active, q_of_pair, r_of_pair) in zip(stale, built):
             q_global = torch.from_numpy(q_of_pair + b * m)
-            q_xyz = self._query_flat.index_select(0, q_global).T.contiguous()
+            q_xyz = self._query_flat64.index_select(0, q_global).T.contiguous()
             self._lists[b] = (q_xyz, q_global, torch.from_numpy(r_of_pair + b * n), torch.from_numpy(active + b * m))
             self._ref0[b] = ref_d[b]
         self.rebuilds += len(stale)
@@ -143,20 +146,18 @@ class NeighbourList:
         far_flat = torch.ones(b * n, dtype=torch.bool)
         if len(active):
             with torch.no_grad():
-                diff = q_xyz - ref.detach().reshape(-1, 3).T.contiguous().index_select(1, r_of_pair)  # (3, P)
+                ref64 = ref.detach().reshape(-1, 3).T.double()
+                diff = q_xyz - ref64.index_select(1, r_of_pair)  # (3, P), float64 as in the tree
                 d2 = diff[0] * diff[0] + diff[1] * diff[1] + diff[2] * diff[2]
-                # One pass finds each query's least distance and its reference: a non-negative float32's bits
-                # order as its value, so (bits << _REF_BITS) | reference index is minimal at the nearest candidate.
+                # Each query's least distance, then the lowest reference index among the candidates at it.
+                least = torch.full((b * n,), np.inf, dtype=torch.float64).scatter_reduce(0, q_of_pair, d2, "amin")
                 local_ref = r_of_pair % m
-                key = (d2.view(torch.int32).long() << _REF_BITS) | local_ref
-                best = torch.full((b * n,), torch.iinfo(torch.long).max, dtype=torch.long)
-                best = best.scatter_reduce(0, q_of_pair, key, "amin").index_select(0, active)
-                nearest_ref = best & ((1 << _REF_BITS) - 1)
+                tied = torch.where(d2 == least.index_select(0, q_of_pair), local_ref, m)
+                nearest_ref = torch.full((b * n,), m, dtype=torch.long).scatter_reduce(0, q_of_pair, tied, "amin")
+                nearest_ref = nearest_ref.index_select(0, active)
                 near = torch.ones(len(active), dtype=torch.bool)
                 if self.cutoff_m is not None:  # decided in float64, as the tree decides it
-                    r_near = ref.detach().reshape(-1, 3).index_select(0, nearest_ref + active // n * m)
-                    q_near = self._query_flat.index_select(0, active)
-                    near = (q_near.double() - r_near.double()).square().sum(-1) <= self.cutoff_m**2
+                    near = least.index_select(0, active) <= self.cutoff_m**2
             idx_flat[active] = torch.where(near, nearest_ref, 0)
             far_flat[active] = ~near
         idx, far = idx_flat.reshape(b, n), far_flat.reshape(b, n)

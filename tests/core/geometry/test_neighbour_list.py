@@ -7,6 +7,7 @@ import torch
 
 from c2g_core.geometry import nearest_points
 from c2g_core.geometry.neighbour_list import NeighbourList
+from c2g_core.geometry.nn import KDTREE_MIN_PAIRS
 
 
 def _walk(steps: int, step_m: float, seed: int = 0) -> list[torch.Tensor]:
@@ -61,3 +62,22 @@ def test_only_the_elements_that_moved_are_rebuilt() -> None:
 def test_rejects_a_non_positive_skin() -> None:
     with pytest.raises(ValueError, match="skin_m"):
         NeighbourList(torch.zeros(1, 4, 3), 0.01, skin_m=0.0)
+
+
+def test_near_ties_are_ranked_in_float64_as_the_tree_ranks_them() -> None:
+    """Around each query point, references on a sphere of 1 cm: their float64 distances differ, but float32
+    arithmetic ranks some of them wrongly (the lists once ranked in float32 and so picked other vertices than the
+    KD-tree that searches of this size use)."""
+    g = torch.Generator().manual_seed(3)
+    grid = torch.stack(torch.meshgrid(*[torch.arange(4.0)] * 3, indexing="ij"), -1).reshape(-1, 3) * 0.05
+    query = (grid + torch.rand(3, 64, 3, generator=g) * 1e-3).float()  # 64 points 5 cm apart, 3 batch elements
+    sphere = 0.01 * torch.nn.functional.normalize(torch.randn(3, 64, 500, 3, generator=g), dim=-1)
+    ref = (query[:, :, None, :] + sphere).reshape(3, -1, 3)  # each point's nearest references are its own 500
+    assert query.shape[1] * ref.shape[1] >= KDTREE_MIN_PAIRS  # the fresh search is a KD-tree (float64)
+    d64 = ((query[:, :, None].double() - ref[:, None].double()) ** 2).sum(-1)
+    d32 = ((query[:, :, None] - ref[:, None]) ** 2).sum(-1)  # float32, as the lists once ranked them
+    assert (d32.argmin(-1) != d64.argmin(-1)).any(), "the case must hold float32 misrankings to test anything"
+    got = NeighbourList(query, cutoff_m=0.02).nearest(ref)
+    want = nearest_points(query, ref, max_distance=0.02)
+    assert torch.equal(want.idx, d64.argmin(-1)) and torch.equal(got.idx, want.idx)
+    torch.testing.assert_close(got.dists, want.dists, rtol=0, atol=0)
