@@ -124,6 +124,12 @@ class EngineConfig:
     outputs stay numpy either way; the simulation always runs on the CPU."""
 
 
+DEFAULT_CANDIDATES = 4
+"""Hands made per hand returned by default (``c2g generate``, ``GraspEngine.synthesize``): the ranked pipeline beat
+the paper's (M = 1) on val by a paired interval above zero (docs/results.md, "Ranked candidates by default"). The
+rule to revert: set this to 1, and every default is the paper's pipeline again; ``c2g eval``'s rows do not read it."""
+
+
 @dataclasses.dataclass(frozen=True)
 class SamplingConfig:
     """How many grasps to make for an object and how (shared by every command that makes grasps)."""
@@ -132,9 +138,10 @@ class SamplingConfig:
     """Grasps K to return (one per sampled contact map)."""
     seed: int = 0
     """Seed of the latent samples; the same seed gives the same grasps."""
-    candidates: int = 1
-    """Hands made per grasp returned (M): with M > 1, M·K hands are made and the K that rank best kept (penetration
-    volume under 5 cm³ first, then the grip loss; not in the paper). 1 is the paper's pipeline."""
+    candidates: int = DEFAULT_CANDIDATES
+    """Hands made per grasp returned (M): M·K hands are made and the K that rank best kept (penetration volume
+    under 5 cm³ first, then the grip loss; not in the paper). 1 is the paper's pipeline; the default is the best
+    pipeline measured (docs/results.md, "Ranked candidates by default")."""
     refine: RefineConfig = RefineConfig()
     """Refinement of GraspNet's hands (mode pap, global or none; steps, learning rate, loss weights, selection)."""
 
@@ -372,10 +379,10 @@ class GraspEngine:
 
         ``cfg`` says how many grasps (``num_grasps``), the seed, the candidates per kept grasp and the refinement;
         the keywords, when given, replace its fields (``k`` is ``num_grasps``; ``mode`` and ``steps`` those of
-        ``cfg.refine``). With ``candidates`` = M > 1, M·k hands are made and the best k kept, best first, ranked
-        without simulation by :func:`c2g_core.refine.ranking.rank_grasps` (penetration volume under 5 cm³, then the
-        grip loss). M = 1 is the paper's pipeline. ``on_step(step, params, terms)`` is called after every refinement
-        step (e.g. for a progress bar).
+        ``cfg.refine``). With ``candidates`` = M > 1 (default :data:`DEFAULT_CANDIDATES`), M·k hands are made and the
+        best k kept, best first, ranked without simulation by :func:`c2g_core.refine.ranking.rank_grasps`
+        (penetration volume under 5 cm³, then the grip loss). M = 1 is the paper's pipeline. ``on_step(step, params,
+        terms)`` is called after every refinement step (e.g. for a progress bar).
         """
         cfg = cfg if cfg is not None else SamplingConfig()
         changes = {n: v for n, v in (("num_grasps", k), ("seed", seed), ("candidates", candidates)) if v is not None}

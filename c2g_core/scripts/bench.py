@@ -214,13 +214,15 @@ def bench_slider_step(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict
 
 
 def bench_generate(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
-    """``synthesize`` of K grasps with PAP (200 steps) from a warm engine; the cost per grasp as K grows."""
+    """``synthesize`` of K grasps with the paper's pipeline (PAP, 200 steps, one hand made per grasp) from a warm
+    engine; the cost per grasp as K grows. The ranked default makes ``candidates`` times as many hands."""
     ks, steps = ((1, 2), 2) if cfg.quick else (cfg.ks, cfg.steps)
-    engine.synthesize(obj, k=1, seed=0, mode="pap", steps=2)  # warm: object cache, lazy imports
+    engine.synthesize(obj, k=1, seed=0, mode="pap", steps=2, candidates=1)  # warm: object cache, lazy imports
     out: dict[str, Any] = {"steps": steps, "target": "K = 16 <= 3 s median; per-grasp cost falls with K"}
     for k in ks:
         reps = 1 if cfg.quick or k >= 64 else 3
-        times = time_calls(lambda k=k: engine.synthesize(obj, k=k, seed=1, mode="pap", steps=steps), reps, warmup=0)
+        times = time_calls(lambda k=k: engine.synthesize(obj, k=k, seed=1, mode="pap", steps=steps, candidates=1),
+                           reps, warmup=0)  # fmt: skip
         out[f"K={k}"] = {**_stats(times), "per_grasp_s": statistics.median(times) / k,
                          "per_step_s": statistics.median(times) / max(1, steps)}
     return out

@@ -48,7 +48,7 @@ def test_latents_decode_and_interpolate(engine: GraspEngine, mug) -> None:
 
 
 def test_synthesize_matches_the_npz_layout(engine: GraspEngine, mug) -> None:
-    res = engine.synthesize(mug, k=2, seed=1, mode="pap", steps=3)
+    res = engine.synthesize(mug, k=2, seed=1, mode="pap", steps=3, candidates=1)
     v = engine.hand.num_verts
     assert res.hand_verts.shape == (2, v, 3) and res.hand_verts.dtype == np.float32
     assert res.hand_faces.shape[1] == 3 and res.hand_faces.max() < v
@@ -67,7 +67,7 @@ def test_candidates_keep_the_best_ranked_hands(engine: GraspEngine, mug) -> None
     """M·k hands are made from the same latents as k = M·k; the k kept are the best of them by the ranking."""
     from c2g_core.refine.ranking import rank_grasps, score_grasps
 
-    every = engine.synthesize(mug, k=6, seed=3, mode="pap", steps=3)
+    every = engine.synthesize(mug, k=6, seed=3, mode="pap", steps=3, candidates=1)
     kept = engine.synthesize(mug, k=2, seed=3, mode="pap", steps=3, candidates=3)
     order = rank_grasps(score_grasps(engine.hand, mug, every.hand_verts))
     np.testing.assert_allclose(kept.hand_verts, every.hand_verts[order[:2]], atol=1e-5)
@@ -76,6 +76,18 @@ def test_candidates_keep_the_best_ranked_hands(engine: GraspEngine, mug) -> None
     assert kept.refined_blocks.shape == (2, 7) and kept.diverged.shape == (2,) and "rank_s" in kept.timings_s
     with pytest.raises(ValueError, match="candidates"):
         engine.synthesize(mug, k=2, candidates=0)
+
+
+
+def test_the_default_pipeline_is_the_ranked_one_and_one_candidate_the_papers(engine: GraspEngine, mug) -> None:
+    from c2g_core.pipeline import DEFAULT_CANDIDATES, SamplingConfig
+
+    assert DEFAULT_CANDIDATES > 1 and SamplingConfig().candidates == DEFAULT_CANDIDATES
+    default = engine.synthesize(mug, k=2, seed=5, mode="pap", steps=2)
+    ranked = engine.synthesize(mug, k=2, seed=5, mode="pap", steps=2, candidates=DEFAULT_CANDIDATES)
+    paper = engine.synthesize(mug, k=2, seed=5, mode="pap", steps=2, candidates=1)
+    np.testing.assert_array_equal(default.hand_verts, ranked.hand_verts)
+    assert "rank_s" in default.timings_s and "rank_s" not in paper.timings_s
 
 
 def test_refine_config_steps_and_mode_are_not_overridden(engine: GraspEngine, mug) -> None:
