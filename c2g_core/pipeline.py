@@ -236,10 +236,10 @@ class GraspEngine:
         if key in self._cache and self._cache[key][0] is obj:
             self._cache.move_to_end(key)
             return self._cache[key][1]
-        points = self._tensor(np.array(obj.points, dtype=np.float32))[None]
+        points = self._tensor(np.array(obj.points))[None]  # a copy: the cache must not alias the mesh's arrays
         with torch.no_grad():
             cond = self.cvae.condition(points)
-        normals = self._tensor(np.array(obj.normals, dtype=np.float32))[None]
+        normals = self._tensor(np.array(obj.normals))[None]
         sdf = build_sdf_grid(obj, resolution=self.sdf_resolution).to(self.device)
         entry = _ObjectCache(points=points, normals=normals, sdf=sdf, condition=cond)
         self._cache[key] = (obj, entry)
@@ -261,7 +261,7 @@ class GraspEngine:
         """Posterior mean z of contact maps given on the object's sampled points."""
         with self.lock, torch.no_grad():
             c = self._prepare(obj)
-            contact_t = self._tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
+            contact_t = self._tensor(contact).reshape(-1, c.points.shape[1])
             mu, _ = self.cvae.encode(c.points.expand(len(contact_t), -1, -1), contact_t)
             return mu.cpu().numpy()
 
@@ -269,7 +269,7 @@ class GraspEngine:
         """Contact maps C′ (k, N) in [0, 1] on the object's sampled points for latent codes ``z``."""
         with self.lock, torch.no_grad():
             c = self._prepare(obj)
-            z_t = self._tensor(np.asarray(z, dtype=np.float32)).reshape(-1, self.latent_dim)
+            z_t = self._tensor(z).reshape(-1, self.latent_dim)
             k = z_t.shape[0]
             cond = ConditionFeatures(c.condition.local.expand(k, -1, -1), c.condition.global_feat.expand(k, -1))
             return self.cvae.decode(cond, z_t).cpu().numpy()
@@ -294,7 +294,7 @@ class GraspEngine:
         """GraspNet's hand for each contact map (object frame)."""
         with self.lock, torch.no_grad():
             c = self._prepare(obj)
-            contact_t = self._tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
+            contact_t = self._tensor(contact).reshape(-1, c.points.shape[1])
             pred = self.graspnet(c.points.expand(len(contact_t), -1, -1), contact_t)
             return GraspPrediction(params=pred.params.detach().cpu(), vertices=pred.vertices.cpu().numpy())
 
@@ -310,7 +310,7 @@ class GraspEngine:
         index of the one :meth:`predict_grasp` returns (lowest consistency + penetration against the map)."""
         with self.lock, torch.no_grad():
             c = self._prepare(obj)
-            contact_t = self._tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
+            contact_t = self._tensor(contact).reshape(-1, c.points.shape[1])
             points = c.points.expand(len(contact_t), -1, -1)
             pred = self.graspnet.forward_all(points, contact_t)
             if self.num_hypotheses == 1:
@@ -350,7 +350,7 @@ class GraspEngine:
         cfg = _with_overrides(cfg, mode, steps)
         with self.lock:
             c = self._prepare(obj)
-            contact_t = self._tensor(np.asarray(contact, dtype=np.float32)).reshape(-1, c.points.shape[1])
+            contact_t = self._tensor(contact).reshape(-1, c.points.shape[1])
             k = contact_t.shape[0]
             full = self._params_to_device(params)
             # The optimiser works on the hand's own pose parametrisation (PCA/mean handled by the model).

@@ -36,8 +36,6 @@ FAST_MOVER_CALLS = 3
 """An element whose lists go stale within this many calls of being built is a fast mover ..."""
 FRESH_CALLS = 10
 """... and is searched afresh for this many calls before its lists are built again."""
-_REF_BITS = 21
-"""References per batch element are limited to 2**_REF_BITS (2M)."""
 
 
 class NeighbourList:
@@ -63,8 +61,7 @@ class NeighbourList:
         """Batch elements whose lists were (re)built so far (each costs about three plain searches)."""
         self._cpu = query.device.type == "cpu"
         self._query64 = query.detach().to(torch.float64).numpy() if self._cpu else None
-        self._query_flat = query.detach().reshape(-1, 3)
-        self._query_flat64 = self._query_flat.double()
+        self._query_flat64 = torch.from_numpy(self._query64).reshape(-1, 3) if self._query64 is not None else None
         self._ref0: Tensor | None = None  # (B, M, 3) reference positions when each element's lists were built
         empty = torch.zeros(0, dtype=torch.long)
         # per batch element: candidate pairs as (query xyz (3, P), global query index (P,), global reference index
@@ -83,8 +80,6 @@ class NeighbourList:
         """The nearest point of ``ref`` (the references' current positions) for every query point."""
         if not self._cpu:
             return nearest_points(self.query, ref, max_distance=self.cutoff_m)
-        if ref.shape[1] >= 1 << _REF_BITS:
-            raise ValueError(f"NeighbourList handles up to {1 << _REF_BITS} reference points, got {ref.shape[1]}")
         ref_d = ref.detach()
         self._calls += 1
         if self._ref0 is None or self._ref0.shape != ref_d.shape:
@@ -110,7 +105,7 @@ class NeighbourList:
 
     # ---------------------------------------------------------------------------------------------- internals
     def _rebuild(self, stale: list[int], ref_d: Tensor) -> None:
-        assert self._ref0 is not None and self._query64 is not None
+        assert self._ref0 is not None and self._query64 is not None and self._query_flat64 is not None
         ref64 = ref_d.to(torch.float64).numpy()
         cut = np.inf if self.cutoff_m is None else self.cutoff_m
         skin = self.skin_m

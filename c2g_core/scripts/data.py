@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Union
 
@@ -232,6 +233,15 @@ def print_stats(cfg: StatsCommand) -> None:
         cfg.json.write_text(json.dumps(report, indent=1) + "\n")
 
 
+def _require_shard_files(paths: Sequence[Path]) -> None:
+    """Refuse the first path that is not a file, before any work."""
+    from c2g_core.errors import ArgumentError  # noqa: PLC0415
+
+    missing = [p for p in paths if not p.is_file()]
+    if missing:
+        raise ArgumentError(f"{missing[0]}: no such shard file (see `c2g data stats` for what is committed)")
+
+
 def verify(cfg: VerifyCommand) -> None:
     """Regenerate each shard and report; exits with status 1 when any differs."""
     from c2g_core.errors import ArgumentError  # noqa: PLC0415
@@ -239,9 +249,7 @@ def verify(cfg: VerifyCommand) -> None:
 
     if not cfg.shards:
         raise ArgumentError("give one or more shard files, e.g. `c2g data verify assets/data/grasps/val/*.npz`")
-    missing = [p for p in cfg.shards if not p.is_file()]
-    if missing:
-        raise ArgumentError(f"{missing[0]}: no such shard file (see `c2g data stats` for what is committed)")
+    _require_shard_files(cfg.shards)
     bad = 0
     for path in cfg.shards:
         diff = verify_shard(path, workers=cfg.workers, catalog=cfg.catalog)
@@ -262,9 +270,7 @@ def rejudge(cfg: RejudgeCommand) -> None:
         raise ArgumentError("give --root (e.g. assets/data/grasps) or --shards: c2g data rejudge rewrites shards in "
                             "place")  # fmt: skip
     paths = list(cfg.shards) or [p for split in cfg.splits for p in gs.list_shards(cfg.root, split)]
-    missing = [p for p in paths if not p.is_file()]
-    if missing:
-        raise ArgumentError(f"{missing[0]}: no such shard file (see `c2g data stats` for what is committed)")
+    _require_shard_files(paths)
     for path in paths:
         print(f"{path}: " + ("re-judged" if rejudge_shard(path, rc, cfg.catalog) else "already re-judged"),
               flush=True)

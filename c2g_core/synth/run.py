@@ -125,10 +125,16 @@ def content_config(cfg: SynthConfig) -> dict:
     for k in ("shard", "out", "work_dir", "workers", "progress", "catalog", "limit_objects", "object_ids",
               "skip_object_ids"):
         d.pop(k)
-    if d["filter"]["robust_runs"] == 0:  # the single-run filter records what it did before the robust test existed
+    return _without_unused_robust_fields(json.loads(json.dumps(d, default=str)))
+
+
+def _without_unused_robust_fields(config: dict) -> dict:
+    """A single-run filter records what it did before the robust test existed: no robust fields (some versions
+    recorded them anyway, unused)."""
+    if config["filter"].get("robust_runs", 0) == 0:
         for k in ROBUST_FILTER_FIELDS:
-            d["filter"].pop(k)
-    return json.loads(json.dumps(d, default=str))
+            config["filter"].pop(k, None)
+    return config
 
 
 def split_objects(cfg: SynthConfig) -> list[ObjectRecipe]:
@@ -391,11 +397,7 @@ def config_from_meta(meta: dict, **speed) -> SynthConfig:
     if meta.get("version") != SYNTH_VERSION:
         raise ValueError(f"the shard was made by synthesis version {meta.get('version')!r}, this is {SYNTH_VERSION!r}")
     cfg = dataclasses.replace(_dataclass_from_json(SynthConfig, meta["config"]), **speed)
-    recorded = json.loads(json.dumps(meta["config"]))
-    if cfg.filter.robust_runs == 0:  # some versions recorded the unused robust settings of a single-run filter
-        for k in ROBUST_FILTER_FIELDS:
-            recorded["filter"].pop(k, None)
-    if content_config(cfg) != recorded:
+    if content_config(cfg) != _without_unused_robust_fields(json.loads(json.dumps(meta["config"]))):
         raise ValueError("the recorded settings do not round-trip through SynthConfig")
     return cfg
 
