@@ -7,6 +7,7 @@
 # go to one stage only, e.g. CONTACT_ARGS="--trainer.kl-factor-end 10 --trainer.kl-ramp 0.5 1" (model card).
 # On the robust grasp set (re-judged grasps that hold in at least 75 % of both robust tests):
 #   bash tools/train_shipped_weights.sh --min-hold-rate 0.75
+# Time-boxed stages: GRASP_ARGS="--trainer.max-minutes 90" stops GraspNet after 90 minutes (as at its step budget).
 # Interrupted? Rerun with RESUME=1.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -44,6 +44,10 @@ class TrainerConfig:
     """Epochs to train (the paper: 130)."""
     max_steps: int | None = None
     """Stop after this many optimiser steps in total (overrides epochs when reached first)."""
+    max_minutes: float | None = None
+    """Also stop once this run has trained this long (wall time, minutes; validation and checkpoints count): it ends
+    as at the step budget (final validation, checkpoint, model.safetensors), and --resume continues it. The learning
+    rate and KL schedules still follow the step budget. For time-boxed runs and comparisons at equal wall time."""
     num_points: int | None = 2048
     """Randomly subsample every cloud to this many points per step (None: use the dataset's points)."""
     augment: AugmentConfig = AugmentConfig()
@@ -81,6 +85,8 @@ class TrainerConfig:
             raise ValueError(f"--trainer.kl-ramp must be two fractions 0 <= from <= to <= 1, got {self.kl_ramp}")
         if self.kl_factor_start < 0 or self.kl_factor_end < 0:
             raise ValueError("--trainer.kl-factor-start and --trainer.kl-factor-end must be >= 0")
+        if self.max_minutes is not None and not self.max_minutes > 0:
+            raise ValueError(f"--trainer.max-minutes must be positive, got {self.max_minutes}")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -312,14 +312,15 @@ class Trainer:
         val_log = _CsvLog(self.out / "val_log.csv") if self.is_main else None
         bar = tqdm(total=total, initial=self.step, disable=not (tc.progress and self.is_main), unit="step")
         last_ckpt: Path | None = None
-        last_save_t = time.monotonic()
+        last_save_t = started = time.monotonic()
+        deadline = math.inf if tc.max_minutes is None else started + 60 * tc.max_minutes
         epoch = self.step // per_epoch
         try:
-            while self.step < total:
+            while self.step < total and not self._out_of_time(deadline):
                 epoch = self.step // per_epoch
                 batches = epoch_batches(len(self.train_set), tc.batch_size, epoch, tc.seed, self.rank, self.world)
                 for raw in self._loader(self.train_set, batches[self.step % per_epoch :]):
-                    if self.step >= total:
+                    if self.step >= total or self._out_of_time(deadline):
                         break
                     t0 = time.perf_counter()
                     lr, klf = learning_rate(self.step, total, tc), kl_factor(self.step, total, tc)
@@ -351,6 +352,8 @@ class Trainer:
             raise
         finally:
             bar.close()
+        if self.step < total:
+            logger.info("stopped at step %d of %d: --trainer.max-minutes %g reached", self.step, total, tc.max_minutes)
         self._validate_and_log(val_log, epoch)
         last_ckpt = self._save(self.step // per_epoch) or last_ckpt
         model_path = None
@@ -360,6 +363,17 @@ class Trainer:
             plot_curves(self.out)
         self._barrier()
         return TrainResult(step=self.step, checkpoint=last_ckpt, model_path=model_path, skipped_steps=self.skipped)
+
+    def _out_of_time(self, deadline: float) -> bool:
+        """Whether the wall-time budget is spent (decided together by every rank, so they stop at the same step)."""
+        if math.isinf(deadline):
+            return False
+        late = time.monotonic() >= deadline
+        if self.world > 1:
+            flag = torch.tensor([1.0 if late else 0.0], device=self.device)
+            torch.distributed.all_reduce(flag, op=torch.distributed.ReduceOp.MAX)
+            late = bool(flag.item())
+        return late
 
     def _validate_and_log(self, val_log: _CsvLog | None, epoch: int) -> None:
         if self.is_main:

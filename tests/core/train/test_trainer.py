@@ -63,6 +63,32 @@ def test_kill_and_resume_equals_a_straight_run(tmp_path, data):
     assert steps == ["1", "2", "3", "4"]
 
 
+def test_time_budget_stops_a_run_that_resume_continues(tmp_path, data, monkeypatch):
+    import c2g_core.train.trainer as trainer_mod
+
+    clock = {"t": 1000.0}
+    monkeypatch.setattr(trainer_mod.time, "monotonic", lambda: clock["t"])
+    real_step = Trainer.train_step
+
+    def step_taking_30_s(self, *args, **kwargs):
+        clock["t"] += 30.0
+        return real_step(self, *args, **kwargs)
+
+    monkeypatch.setattr(Trainer, "train_step", step_taking_30_s)
+    fast = {"batch_size": 2, "val_every": 100, "checkpoint_every": 100, "max_steps": 6, "epochs": 10}
+    timed = train(_cfg(CONTACT_PRESETS, tmp_path / "t", max_minutes=1.0, **fast), *data)
+    assert timed.step == 2  # two 30 s steps spend the minute
+    assert timed.checkpoint == tmp_path / "t" / "checkpoints" / "step_00000002.safetensors"
+    assert (tmp_path / "t" / "model.safetensors").is_file()
+    resumed = train(dataclasses.replace(_cfg(CONTACT_PRESETS, tmp_path / "t", **fast), resume=True), *data)
+    straight = train(_cfg(CONTACT_PRESETS, tmp_path / "s", **fast), *data)
+    assert resumed.step == straight.step == 6
+    a, b = _params(straight.checkpoint), _params(resumed.checkpoint)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    with pytest.raises(ValueError, match="max-minutes"):
+        TrainerConfig(max_minutes=0.0)
+
+
 def test_existing_run_needs_resume(tmp_path, data):
     (tmp_path / "r" / "checkpoints").mkdir(parents=True)
     (tmp_path / "r" / "checkpoints" / "step_00000001.safetensors").write_bytes(b"")
