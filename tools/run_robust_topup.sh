@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# The robust top-up of C2G-Synth's test and val splits, frozen as tools/robust_topup.py printed it on 2026-12-18
+# The robust top-up of C2G-Synth's splits, frozen as tools/robust_topup.py printed it on 2026-12-18
 # after each split was re-judged (the objects the robust bar left short of 20 grasps, grouped by how many they
 # lack). Resumable: rerun this script (finished shards are skipped; per-object checkpoints under
-# assets/data/grasps/.partial resume). Usage: tools/run_robust_topup.sh [test|val|all] (default all).
+# assets/data/grasps/.partial resume). Usage: tools/run_robust_topup.sh [test|val|all|test2|train1]
+# (default all: test and val).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -26,4 +27,10 @@ if [ "$WHICH" = test2 ]; then
 $PY -m c2g_core.scripts.main data synth default --split test --out "$OUT" --shard all/1 --seed 7 --grasps-per-object 5 --max-rounds 12 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids proc_remote_12996
 $PY -m c2g_core.scripts.main data synth default --split test --out "$OUT" --shard all/1 --seed 8 --grasps-per-object 10 --max-rounds 24 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids proc_bottle_93499 proc_can_41456
 $PY -m c2g_core.scripts.main data synth default --split test --out "$OUT" --shard all/1 --seed 9 --grasps-per-object 15 --max-rounds 24 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids proc_bottle_81580
+fi
+# Train, first group (2026-12-18, session 4): train shards 000-011 (both seeds) are re-judged; of their 148 objects
+# these 10 have 8 or 9 grasps at the bar, 1-2 short of the 10 the train bar asks. The rest of train's top-up is
+# planned once every train shard is re-judged (tools/robust_topup.py --split train).
+if [ "$WHICH" = train1 ]; then
+$PY -m c2g_core.scripts.main data synth default --split train --out "$OUT" --shard all/1 --seed 3 --grasps-per-object 2 --max-rounds 12 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids proc_bottle_72940 proc_camera_62310 proc_cellphone_96604 proc_fruit_57068 proc_bowl_51570 proc_bowl_96869 proc_bowl_00640 proc_bowl_67721 proc_cellphone_29436 proc_banana_39944
 fi
