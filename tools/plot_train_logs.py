@@ -3,14 +3,17 @@
     .venv/bin/python tools/plot_train_logs.py --column vertex --scale 100 --ylabel "training vertex error (cm)" \
         --title "GraspNet, cpu preset: object frame (paper) vs contact frame" \
         --run docs/results/training/graspnet_object_frame.csv "object frame" \
-        --run docs/results/training/graspnet_contact_frame.csv "contact frame" \
+        --run docs/results/training/graspnet_contact_frame.csv.gz "contact frame" \
         --out docs/images/graspnet_frame_curves.png
+
+A log may be gzipped (``.csv.gz``, as the large committed ones are).
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import gzip
 from pathlib import Path
 
 import matplotlib
@@ -32,7 +35,8 @@ def main() -> None:
     args = ap.parse_args()
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     for path, label in args.run:
-        rows = list(csv.DictReader(open(path)))
+        with (gzip.open(path, "rt") if path.endswith(".gz") else open(path)) as f:
+            rows = list(csv.DictReader(f))
         step = np.array([int(r["step"]) for r in rows])
         y = np.array([float(r[args.column]) for r in rows]) * args.scale
         k = min(args.window, len(y))
