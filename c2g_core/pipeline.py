@@ -29,6 +29,13 @@ from c2g_core.hand.mano import default_hand
 from c2g_core.hand.model import HandModel
 from c2g_core.networks import ContactCVAE, GraspNet, Param2Mesh
 from c2g_core.networks.contact_cvae import ConditionFeatures
+from c2g_core.networks.latent_prior import (
+    TRAINING_CODES_FILE,
+    LatentPrior,
+    TrainingCodes,
+    load_training_codes,
+    sample_codes,
+)
 from c2g_core.refine import RefineConfig, RefineResult, refine_grasp
 from c2g_core.structs import GraspResult, HandParams
 
@@ -142,6 +149,9 @@ class SamplingConfig:
     """Hands made per grasp returned (M): M·K hands are made and the K that rank best kept (penetration volume
     under 5 cm³ first, then the grip loss; not in the paper). 1 is the paper's pipeline; the default is the best
     pipeline measured (docs/results.md, "Ranked candidates by default")."""
+    prior: LatentPrior = "standard"
+    """Where the latent codes come from: 'standard' z ~ N(0, I) (the paper) or 'training-codes' (the posterior of a
+    random training map, from codes shipped beside the weights)."""
     refine: RefineConfig = RefineConfig()
     """Refinement of GraspNet's hands (mode pap, global or none; steps, learning rate, loss weights, selection)."""
 
@@ -175,7 +185,7 @@ class GraspEngine:
     def __init__(
         self, hand: HandModel, cvae: ContactCVAE, graspnet: GraspNet, param2mesh: Param2Mesh | None = None,
         *, sdf_resolution: int = 64, max_cached_objects: int = 16, latent_directions: LatentDirections | None = None,
-        device: torch.device | str = "cpu",
+        device: torch.device | str = "cpu", training_codes: TrainingCodes | None = None,
     ) -> None:  # fmt: skip
         self.device = torch.device(device)
         self.hand = (hand if self.device.type == "cpu" else copy.deepcopy(hand).cpu()).eval()
@@ -188,6 +198,9 @@ class GraspEngine:
         self.sdf_resolution = sdf_resolution
         self.latent_directions = latent_directions
         """Principal directions of the training maps' latent codes (shipped beside the weights; None if absent)."""
+        self.training_codes = training_codes
+        """Posterior codes of training maps for the 'training-codes' prior (shipped beside the weights; None if
+        absent)."""
         self._cache: OrderedDict[int, tuple[ObjectMesh, _ObjectCache]] = OrderedDict()
         self._max_cached = max_cached_objects
         self.lock = threading.RLock()
@@ -220,7 +233,8 @@ class GraspEngine:
         p2m = load_model(p2m_path, hand=hand) if p2m_path.is_file() else None
         assert isinstance(cvae, ContactCVAE) and isinstance(grasp, GraspNet)
         return cls(hand, cvae, grasp, p2m if isinstance(p2m, Param2Mesh) else None,
-                   latent_directions=load_latent_directions(directory), device=device)
+                   latent_directions=load_latent_directions(directory), device=device,
+                   training_codes=load_training_codes(directory / TRAINING_CODES_FILE))
 
     def _tensor(self, array: np.ndarray) -> Tensor:
         """A float32 tensor of ``array`` on the engine's device."""
@@ -252,10 +266,9 @@ class GraspEngine:
         return self.cvae.latent_dim
 
     # ------------------------------------------------------------------ stage 1
-    def sample_latents(self, k: int, seed: int) -> Float[np.ndarray, "k latent_dim"]:
-        """Draw ``k`` latent codes z ~ N(0, I), deterministic for ``seed``."""
-        g = torch.Generator().manual_seed(int(seed))
-        return torch.randn(k, self.latent_dim, generator=g).numpy()
+    def sample_latents(self, k: int, seed: int, prior: LatentPrior = "standard") -> Float[np.ndarray, "k latent_dim"]:
+        """Draw ``k`` latent codes from ``prior`` (default z ~ N(0, I), the paper's), deterministic for ``seed``."""
+        return sample_codes(prior, k, seed, self.latent_dim, self.training_codes)
 
     def encode_contact(self, obj: ObjectMesh, contact: Float[np.ndarray, "k num_points"]) -> np.ndarray:
         """Posterior mean z of contact maps given on the object's sampled points."""
@@ -394,7 +407,7 @@ class GraspEngine:
             raise ValueError(f"candidates must be >= 1, got {candidates}")
         timings: dict[str, float] = {}
         t = time.perf_counter()
-        z = self.sample_latents(k * candidates, seed)
+        z = self.sample_latents(k * candidates, seed, cfg.prior)
         contact = self.decode_contact(obj, z)
         timings["contact_s"] = time.perf_counter() - t
         t = time.perf_counter()

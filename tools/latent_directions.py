@@ -6,6 +6,9 @@ Encodes the GT contact maps of every ``--shard-stride``-th train shard (all thei
 ContactCVAE's posterior encoder, takes the means mu, and stores their mean, the ``--directions`` leading principal
 directions (unit rows) and the standard deviation of mu along each. `c2g-viz` shows one slider per direction, in
 units of that standard deviation. Deterministic: same shards, same points (dataset seed 0), no sampling.
+
+With ``--codes N`` it also writes ``contact_latent_codes.safetensors``: the posterior means and standard deviations
+of N of those maps (a seeded choice), the codes of the ``training-codes`` prior (`c2g_core.networks.latent_prior`).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from safetensors.torch import save_file
 from tqdm import tqdm
 
 from c2g_core.data.datasets import C2GSynthDataset
+from c2g_core.networks.latent_prior import TRAINING_CODES_FILE
 from c2g_core.pipeline import DEFAULT_CHECKPOINT_DIR, LATENT_DIRECTIONS_FILE, GraspEngine
 
 
@@ -29,18 +33,21 @@ def main() -> None:
     ap.add_argument("--shard-stride", type=int, default=4, help="use every n-th train shard (default: 4)")
     ap.add_argument("--directions", type=int, default=4, help="principal directions to keep (default: 4)")
     ap.add_argument("--batch", type=int, default=32)
+    ap.add_argument("--codes", type=int, default=0, help="also write this many training codes (default: 0, none)")
     args = ap.parse_args()
     engine = GraspEngine.from_pretrained(args.checkpoint)
     ds = C2GSynthDataset("train", min_grasps_per_object=1)
     shards = set(range(0, len(ds.shard_paths), args.shard_stride))
     rows = np.flatnonzero(np.isin(ds.shard_of_item, sorted(shards))).tolist()
-    mus = []
+    mus, stds = [], []
     with torch.no_grad():
         for start in tqdm(range(0, len(rows), args.batch), desc="encoding train maps", unit="batch"):
             items = [ds[i] for i in rows[start : start + args.batch]]
             pts = torch.as_tensor(np.stack([it.points for it in items]))
             contact = torch.as_tensor(np.stack([it.contact for it in items]))
-            mus.append(engine.cvae.encode(pts, contact)[0].numpy())
+            mu_b, std_b = engine.cvae.encode(pts, contact)
+            mus.append(mu_b.numpy())
+            stds.append(std_b.numpy())
     mu = np.concatenate(mus).astype(np.float64)
     mean = mu.mean(0)
     _, s, vt = np.linalg.svd(mu - mean, full_matrices=False)
@@ -54,6 +61,13 @@ def main() -> None:
     save_file({k: torch.as_tensor(v, dtype=torch.float32) for k, v in tensors.items()}, str(out), metadata=meta)
     print(f"wrote {out}: {len(mu)} maps, std along the directions {np.round(std, 3).tolist()}, "
           f"explained variance {explained}")
+    if args.codes > 0:
+        pick = np.sort(np.random.default_rng(0).choice(len(mu), min(args.codes, len(mu)), replace=False))
+        codes_out = args.checkpoint / TRAINING_CODES_FILE
+        codes = {"mu": torch.as_tensor(mu[pick], dtype=torch.float32),
+                 "std": torch.as_tensor(np.concatenate(stds)[pick], dtype=torch.float32)}  # fmt: skip
+        save_file(codes, str(codes_out), metadata={**meta, "codes": str(len(pick))})
+        print(f"wrote {codes_out}: {len(pick)} codes of those maps")
 
 
 if __name__ == "__main__":

@@ -8,6 +8,11 @@ the share of sampled contact that lies within 1 cm of a GT contact of any grasp 
 regions"), and the size of the sampled maps (median points ≥ 0.5, share of near-empty samples) beside the GT's.
 GraspNet fed the GT contact map, before refinement: mean vertex error (cm), penetration volume (cm³, shell voxels)
 and the share of hands touching the object (a vertex inside or within 5 mm).
+
+``--prior`` says where the sampled codes come from: ``standard`` z ~ N(0, τ² I) (the networks' prior), or the
+aggregate posterior over training maps (every ``--prior-shard-stride``-th train shard, posterior encoder): ``gaussian``
+(a normal fit: the mean of the codes and their covariance plus the mean posterior variance) or ``mixture`` (the
+posterior of a random training map, μ_i + τ σ_i ε).
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ import dataclasses
 import json
 from collections import defaultdict
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import torch
@@ -44,6 +50,10 @@ class Args:
     """Prior samples per object for the diversity figure."""
     temperature: float = 1.0
     """Scale of the prior samples, z ~ N(0, τ² I) (1: the prior the networks use)."""
+    prior: Literal["standard", "gaussian", "mixture"] = "standard"
+    """Where the sampled codes come from (module docstring)."""
+    prior_shard_stride: int = 8
+    """For the aggregate-posterior priors: encode the maps of every this-many-th train shard."""
     max_grasps: int = 400
     """Measure at most this many grasps."""
     empty_points: int = 10
@@ -55,6 +65,38 @@ class Args:
 def _dice(a: np.ndarray, b: np.ndarray) -> float:
     inter = float((a & b).sum())
     return (2 * inter + 1e-4) / (float(a.sum() + b.sum()) + 1e-4)
+
+
+def training_codes(cvae, args: Args, hand) -> tuple[np.ndarray, np.ndarray]:
+    """Posterior means and standard deviations of the maps of every ``prior_shard_stride``-th train shard."""
+    ds = C2GSynthDataset("train", root=args.data, hand=hand, num_points=args.num_points, min_grasps_per_object=1)
+    shards = list(range(0, len(ds.shard_paths), args.prior_shard_stride))
+    rows = np.flatnonzero(np.isin(ds.shard_of_item, shards)).tolist()
+    mus, sds = [], []
+    with torch.no_grad():
+        for start in range(0, len(rows), 64):
+            items = [ds[i] for i in rows[start : start + 64]]
+            mu, sd = cvae.encode(torch.as_tensor(np.stack([it.points for it in items])),
+                                 torch.as_tensor(np.stack([it.contact for it in items])))  # fmt: skip
+            mus.append(mu.numpy())
+            sds.append(sd.numpy())
+    return np.concatenate(mus).astype(np.float64), np.concatenate(sds).astype(np.float64)
+
+
+def code_sampler(cvae, args: Args, hand):
+    """``draw(n, rng) -> (n, latent_dim)`` codes of an aggregate-posterior ``args.prior`` at ``args.temperature``."""
+    t = args.temperature
+    mu, sd = training_codes(cvae, args, hand)
+    if args.prior == "gaussian":
+        chol = np.linalg.cholesky(np.cov(mu.T) + np.diag((sd**2).mean(0)))
+        mean = mu.mean(0)
+        return lambda n, rng: mean + t * rng.standard_normal((n, mu.shape[1])) @ chol.T
+
+    def mixture(n: int, rng: np.random.Generator) -> np.ndarray:
+        j = rng.integers(0, len(mu), n)
+        return mu[j] + t * sd[j] * rng.standard_normal((n, mu.shape[1]))
+
+    return mixture
 
 
 def main(args: Args) -> None:
@@ -73,6 +115,8 @@ def main(args: Args) -> None:
     sample_size, gt_size = [], []
     per_object: dict[str, list[float]] = defaultdict(list)
     g = torch.Generator().manual_seed(0)
+    draw = None if args.prior == "standard" else code_sampler(cvae, args, hand)
+    rng = np.random.default_rng(0)
     for oid, ids in by_object.items():
         samples = [ds[i] for i in ids]
         pts = torch.as_tensor(np.stack([s.points for s in samples]))
@@ -80,7 +124,12 @@ def main(args: Args) -> None:
         with torch.no_grad():
             mu, _ = cvae.encode(pts, gt)
             rec = (cvae.decode(pts, mu) >= 0.5).numpy()
-            smp = (cvae.sample(pts[:1], args.samples, generator=g, temperature=args.temperature)[0] >= 0.5).numpy()
+            if draw is None:
+                smp = cvae.sample(pts[:1], args.samples, generator=g, temperature=args.temperature)[0] >= 0.5
+            else:
+                z = torch.as_tensor(draw(args.samples, rng), dtype=torch.float32)
+                smp = cvae.decode(pts[:1].expand(args.samples, -1, -1), z) >= 0.5
+            smp = smp.numpy()
             pred = grasp(pts, gt)
         gtb = (gt >= 0.4).numpy()
         for r, t in zip(rec, gtb):
@@ -102,7 +151,8 @@ def main(args: Args) -> None:
         vols += measure_penetration(obj, pred.vertices.numpy(), hand.faces.numpy()).vol_cm3.tolist()
         touch += grasps_in_contact(obj, pred.vertices.numpy()).tolist()
     figures = {
-        "split": args.split, "grasps": int(n), "objects": len(by_object), "prior_temperature": args.temperature,
+        "split": args.split, "grasps": int(n), "objects": len(by_object), "prior": args.prior,
+        "prior_temperature": args.temperature,
         "contact_rec_dice": float(np.mean(rec_dice)), "contact_rec_iou": float(np.mean(rec_iou)),
         "contact_sample_pairwise_dice": float(np.mean(pair_dice)) if pair_dice else None,
         "contact_samples_near_gt_contact": float(np.mean(on_gt)) if on_gt else None,

@@ -12,6 +12,7 @@ from c2g_core.assets import ASSETS
 from c2g_core.metrics.penetration import PenetrationConfig
 from c2g_core.metrics.robust import DEFAULT_MIN_HOLD_RATE
 from c2g_core.metrics.simulation import SimConfig
+from c2g_core.networks.latent_prior import LatentPrior
 from c2g_core.pipeline import EngineConfig
 from c2g_core.refine import RefineConfig
 
@@ -51,6 +52,9 @@ class EvalConfig:
     as `c2g generate --candidates` does."""
     candidates: int = 4
     """Hands made per kept hand in the pap-ranked row."""
+    prior: LatentPrior = "standard"
+    """Where every row's latent codes come from: 'standard' z ~ N(0, I) (the paper) or 'training-codes' (the
+    posterior of a random training map)."""
     refine: RefineConfig = RefineConfig()
     """Refinement of the PAP and global rows (Adam steps, lr, loss weights, selection); each row sets the mode."""
     units: Literal["m", "cm", "mm"] = "m"

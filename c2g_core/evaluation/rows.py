@@ -57,8 +57,9 @@ class RowContext:
 
     @functools.cached_property
     def contact(self) -> np.ndarray:
-        """(K, N) contact maps C′ decoded from K latent codes sampled with the object's seed."""
-        return self.engine.decode_contact(self.obj.mesh, self.engine.sample_latents(self.k, self.seed))
+        """(K, N) contact maps C′ decoded from K latent codes sampled (from the run's prior) with the object's seed."""
+        z = self.engine.sample_latents(self.k, self.seed, self.cfg.prior)
+        return self.engine.decode_contact(self.obj.mesh, z)
 
     @functools.cached_property
     def prediction(self) -> GraspPrediction:
@@ -179,7 +180,8 @@ def _param2mesh(ctx: RowContext) -> HandParams | None:
 
 def _pap_ranked(ctx: RowContext) -> HandParams:
     refine = dataclasses.replace(ctx.cfg.refine, mode="pap")
-    cfg = SamplingConfig(num_grasps=ctx.k, seed=ctx.seed, candidates=ctx.cfg.candidates, refine=refine)
+    cfg = SamplingConfig(num_grasps=ctx.k, seed=ctx.seed, candidates=ctx.cfg.candidates, prior=ctx.cfg.prior,
+                         refine=refine)  # fmt: skip
     res = ctx.engine.synthesize(ctx.obj.mesh, cfg)
     return HandParams.from_numpy(res.global_orient, res.hand_pose, res.transl)
 

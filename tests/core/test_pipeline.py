@@ -144,3 +144,19 @@ def test_predict_hypotheses_returns_every_hand_and_graspnets_pick(engine: GraspE
     one, best1 = engine.predict_hypotheses(mug, contact)
     assert engine.num_hypotheses == 1 and (best1 == 0).all()
     np.testing.assert_allclose(one.vertices, engine.predict_grasp(mug, contact).vertices, atol=1e-6)
+
+
+def test_the_sampling_prior_reaches_the_latent_codes(engine: GraspEngine, mug) -> None:
+    from c2g_core.networks.latent_prior import TrainingCodes
+    from c2g_core.pipeline import SamplingConfig
+
+    engine.training_codes = TrainingCodes(mu=np.full((1, 8), 3.0, np.float32), std=np.zeros((1, 8), np.float32))
+    try:
+        codes = engine.synthesize(mug, SamplingConfig(num_grasps=2, seed=1, candidates=1, prior="training-codes"),
+                                  mode="none")  # fmt: skip
+        paper = engine.synthesize(mug, SamplingConfig(num_grasps=2, seed=1, candidates=1), mode="none")
+    finally:
+        engine.training_codes = None
+    expected = engine.decode_contact(mug, np.full((2, 8), 3.0, np.float32))
+    np.testing.assert_allclose(codes.contact, expected, atol=1e-6)
+    assert not np.allclose(paper.contact, expected)
