@@ -4,8 +4,9 @@ The paper samples z ~ N(0, I) (``standard``). Its decoder, trained with that pri
 near-empty maps, because the posterior codes of training maps do not fill the prior (docs/model_card.md, "Sparse
 prior samples"). ``training-codes`` draws from the aggregate posterior instead: the posterior q(z | object, map) of
 a random training map, z = μ_i + σ_i ε, over a fixed set of training maps shipped beside the weights
-(:data:`TRAINING_CODES_FILE`, written by ``tools/latent_directions.py``). A code says where on an object the contact
-lies, in the decoder's terms, so a code of one object decodes to a map on another.
+(:data:`TRAINING_CODES_FILE`, written by ``tools/latent_directions.py``). Its maps are fuller (median size 163
+points against 90, near-empty 13 % against 25 %), but with the shipped GraspNet it lowers val E-GSR
+(docs/results.md, "A prior that covers more of the data, tried"), so it is an option, not the default.
 """
 
 from __future__ import annotations
