@@ -1,6 +1,6 @@
 """Where one PAP refinement step spends its time: wall time per step and the share of the KD-tree searches.
 
-    python benchmarks/profile_refine.py --object mug --grasps 16 --steps 30
+    python benchmarks/profile_refine.py --object mug --grasps 16 --steps 30 [--torch-ops]
 
 Times ``GraspEngine.refine`` (shipped weights) once as is and once under cProfile, and prints the per-step time,
 the share of the nearest-neighbour searches and the functions with the most own time. Not part of
@@ -25,6 +25,7 @@ def main() -> None:
     ap.add_argument("--grasps", type=int, default=16, help="grasps refined together (default: 16)")
     ap.add_argument("--steps", type=int, default=30, help="refinement steps to profile (default: 30)")
     ap.add_argument("--top", type=int, default=12, help="functions to list (default: 12)")
+    ap.add_argument("--torch-ops", action="store_true", help="also list torch's own operators (torch.profiler)")
     args = ap.parse_args()
     engine = GraspEngine.from_pretrained()
     obj = load_object(args.object)
@@ -45,6 +46,18 @@ def main() -> None:
     out = io.StringIO()
     pstats.Stats(prof, stream=out).sort_stats("tottime").print_stats(args.top)
     print(out.getvalue())
+    if args.torch_ops:
+        from torch.profiler import ProfilerActivity, profile
+
+        with profile(activities=[ProfilerActivity.CPU]) as tprof:
+            t = time.perf_counter()
+            engine.refine(obj, contact, pred.params, "pap", args.steps, record=False)
+            wall_t = time.perf_counter() - t
+        ops = tprof.key_averages()
+        own = sum(e.self_cpu_time_total for e in ops) / 1e3  # ms
+        print(f"torch operators: {own / args.steps:.1f} ms of own time per step of {1e3 * wall_t / args.steps:.1f} ms "
+              "(the rest: the KD-trees, Python)")
+        print(ops.table(sort_by="self_cpu_time_total", row_limit=args.top))
 
 
 if __name__ == "__main__":
