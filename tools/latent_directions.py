@@ -2,10 +2,11 @@
 
     .venv/bin/python tools/latent_directions.py   # writes assets/checkpoints/contact_latent_directions.safetensors
 
-Encodes the GT contact maps of every ``--shard-stride``-th train shard (all their grasps) with the shipped
-ContactCVAE's posterior encoder, takes the means mu, and stores their mean, the ``--directions`` leading principal
-directions (unit rows) and the standard deviation of mu along each. `c2g-viz` shows one slider per direction, in
-units of that standard deviation. Deterministic: same shards, same points (dataset seed 0), no sampling.
+Encodes the GT contact maps of every ``--shard-stride``-th train shard of the main synthesis pass (all their grasps)
+with the shipped ContactCVAE's posterior encoder, takes the means mu, and stores their mean, the ``--directions``
+leading principal directions (unit rows) and the standard deviation of mu along each. `c2g-viz` shows one slider
+per direction, in units of that standard deviation. Deterministic: same shards, same points (dataset seed 0), no
+sampling.
 
 With ``--codes N`` it also writes ``contact_latent_codes.safetensors``: the posterior means and standard deviations
 of N of those maps (a seeded choice), the codes of the ``training-codes`` prior (`c2g_core.networks.latent_prior`).
@@ -27,6 +28,13 @@ from c2g_core.networks.latent_prior import TRAINING_CODES_FILE
 from c2g_core.pipeline import DEFAULT_CHECKPOINT_DIR, LATENT_DIRECTIONS_FILE, GraspEngine
 
 
+def main_pass_shards(paths: list[Path], stride: int) -> list[int]:
+    """Indices of every ``stride``-th shard of the main synthesis pass. Top-up shards (``shard_000_of_001_seed*``)
+    are left out, so that adding one does not change which shards are read."""
+    main_pass = [i for i, p in enumerate(paths) if "_of_001_" not in Path(p).name]
+    return main_pass[::stride]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT_DIR)
@@ -37,8 +45,8 @@ def main() -> None:
     args = ap.parse_args()
     engine = GraspEngine.from_pretrained(args.checkpoint)
     ds = C2GSynthDataset("train", min_grasps_per_object=1)
-    shards = set(range(0, len(ds.shard_paths), args.shard_stride))
-    rows = np.flatnonzero(np.isin(ds.shard_of_item, sorted(shards))).tolist()
+    shards = main_pass_shards(ds.shard_paths, args.shard_stride)
+    rows = np.flatnonzero(np.isin(ds.shard_of_item, shards)).tolist()
     mus, stds = [], []
     with torch.no_grad():
         for start in tqdm(range(0, len(rows), args.batch), desc="encoding train maps", unit="batch"):
@@ -55,8 +63,8 @@ def main() -> None:
     std = s[:k] / np.sqrt(max(1, len(mu) - 1))
     explained = (s[:k] ** 2 / (s**2).sum()).round(4).tolist()
     out = args.checkpoint / LATENT_DIRECTIONS_FILE
-    meta = {"maps": str(len(mu)), "shards": json.dumps(sorted(shards)), "explained_variance": json.dumps(explained),
-            "command": "tools/latent_directions.py"}  # fmt: skip
+    meta = {"maps": str(len(mu)), "shards": json.dumps([ds.shard_paths[i].name for i in shards]),
+            "explained_variance": json.dumps(explained), "command": "tools/latent_directions.py"}  # fmt: skip
     tensors = {"mean": mean, "directions": vt[:k], "std": std}
     save_file({k: torch.as_tensor(v, dtype=torch.float32) for k, v in tensors.items()}, str(out), metadata=meta)
     print(f"wrote {out}: {len(mu)} maps, std along the directions {np.round(std, 3).tolist()}, "

@@ -53,7 +53,8 @@ class Args:
     prior: Literal["standard", "gaussian", "mixture"] = "standard"
     """Where the sampled codes come from (module docstring)."""
     prior_shard_stride: int = 8
-    """For the aggregate-posterior priors: encode the maps of every this-many-th train shard."""
+    """For the aggregate-posterior priors: encode the maps of every this-many-th train shard of the main synthesis
+    pass (top-up shards left out)."""
     max_grasps: int = 400
     """Measure at most this many grasps."""
     empty_points: int = 10
@@ -70,7 +71,7 @@ def _dice(a: np.ndarray, b: np.ndarray) -> float:
 def training_codes(cvae, args: Args, hand) -> tuple[np.ndarray, np.ndarray]:
     """Posterior means and standard deviations of the maps of every ``prior_shard_stride``-th train shard."""
     ds = C2GSynthDataset("train", root=args.data, hand=hand, num_points=args.num_points, min_grasps_per_object=1)
-    shards = list(range(0, len(ds.shard_paths), args.prior_shard_stride))
+    shards = [i for i, p in enumerate(ds.shard_paths) if "_of_001_" not in p.name][:: args.prior_shard_stride]
     rows = np.flatnonzero(np.isin(ds.shard_of_item, shards)).tolist()
     mus, sds = [], []
     with torch.no_grad():
