@@ -2,7 +2,7 @@
 # The robust top-up of C2G-Synth's splits, frozen as tools/robust_topup.py printed it on 2026-12-18
 # after each split was re-judged (the objects the robust bar left short of 20 grasps, grouped by how many they
 # lack). Resumable: rerun this script (finished shards are skipped; per-object checkpoints under
-# assets/data/grasps/.partial resume). Usage: tools/run_robust_topup.sh [test|val|all|test2|train1]
+# assets/data/grasps/.partial resume). Usage: tools/run_robust_topup.sh [test|val|all|test2|test3|train1]
 # (default all: test and val).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -33,4 +33,9 @@ fi
 # planned once every train shard is re-judged (tools/robust_topup.py --split train).
 if [ "$WHICH" = train1 ]; then
 $PY -m c2g_core.scripts.main data synth default --split train --out "$OUT" --shard all/1 --seed 3 --grasps-per-object 2 --max-rounds 12 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids proc_bottle_72940 proc_camera_62310 proc_cellphone_96604 proc_fruit_57068 proc_bowl_51570 proc_bowl_96869 proc_bowl_00640 proc_bowl_67721 proc_cellphone_29436 proc_banana_39944
+fi
+# Third round for test (2026-12-18, after test2: 31 of 40 objects at 20; the can is the one within reach, 16 at the
+# bar; the other eight have 0-2 grasps, the hard categories).
+if [ "$WHICH" = test3 ]; then
+$PY -m c2g_core.scripts.main data synth default --split test --out "$OUT" --shard all/1 --seed 10 --grasps-per-object 5 --max-rounds 24 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids proc_can_41456
 fi
