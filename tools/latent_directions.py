@@ -2,10 +2,11 @@
 
     .venv/bin/python tools/latent_directions.py   # writes assets/checkpoints/contact_latent_directions.safetensors
 
-Encodes the GT contact maps of every ``--shard-stride``-th train shard of the main synthesis pass (all their grasps)
-with the shipped ContactCVAE's posterior encoder, takes the means mu, and stores their mean, the ``--directions``
-leading principal directions (unit rows) and the standard deviation of mu along each. `c2g-viz` shows one slider
-per direction, in units of that standard deviation. Deterministic: same shards, same points (dataset seed 0), no
+Encodes the GT contact maps of every ``--shard-stride``-th train shard of the main synthesis pass (top-up shards,
+``c2g_core.data.store.is_top_up_shard``, are left out; all their grasps) with the shipped ContactCVAE's posterior
+encoder, takes the means mu, and stores their mean, the ``--directions`` leading principal directions (unit rows)
+and the standard deviation of mu along each. `c2g-viz` shows one slider per direction, in units of that standard
+deviation. Deterministic: same shards, same points (dataset seed 0), no
 sampling.
 
 With ``--codes N`` it also writes ``contact_latent_codes.safetensors``: the posterior means and standard deviations
@@ -24,15 +25,9 @@ from safetensors.torch import save_file
 from tqdm import tqdm
 
 from c2g_core.data.datasets import C2GSynthDataset
+from c2g_core.data.store import is_top_up_shard
 from c2g_core.networks.latent_prior import TRAINING_CODES_FILE
 from c2g_core.pipeline import DEFAULT_CHECKPOINT_DIR, LATENT_DIRECTIONS_FILE, GraspEngine
-
-
-def main_pass_shards(paths: list[Path], stride: int) -> list[int]:
-    """Indices of every ``stride``-th shard of the main synthesis pass. Top-up shards (``shard_000_of_001_seed*``)
-    are left out, so that adding one does not change which shards are read."""
-    main_pass = [i for i, p in enumerate(paths) if "_of_001_" not in Path(p).name]
-    return main_pass[::stride]
 
 
 def main() -> None:
@@ -45,7 +40,7 @@ def main() -> None:
     args = ap.parse_args()
     engine = GraspEngine.from_pretrained(args.checkpoint)
     ds = C2GSynthDataset("train", min_grasps_per_object=1)
-    shards = main_pass_shards(ds.shard_paths, args.shard_stride)
+    shards = [i for i, p in enumerate(ds.shard_paths) if not is_top_up_shard(p)][:: args.shard_stride]
     rows = np.flatnonzero(np.isin(ds.shard_of_item, shards)).tolist()
     mus, stds = [], []
     with torch.no_grad():

@@ -29,6 +29,7 @@ import tyro
 
 from c2g_core.checkpoint import load_model
 from c2g_core.data.datasets import C2GSynthDataset
+from c2g_core.data.store import is_top_up_shard
 from c2g_core.hand import default_hand
 from c2g_core.metrics import grasps_in_contact, measure_penetration
 from c2g_core.objects.catalog import read_catalog
@@ -71,7 +72,7 @@ def _dice(a: np.ndarray, b: np.ndarray) -> float:
 def training_codes(cvae, args: Args, hand) -> tuple[np.ndarray, np.ndarray]:
     """Posterior means and standard deviations of the maps of every ``prior_shard_stride``-th train shard."""
     ds = C2GSynthDataset("train", root=args.data, hand=hand, num_points=args.num_points, min_grasps_per_object=1)
-    shards = [i for i, p in enumerate(ds.shard_paths) if "_of_001_" not in p.name][:: args.prior_shard_stride]
+    shards = [i for i, p in enumerate(ds.shard_paths) if not is_top_up_shard(p)][:: args.prior_shard_stride]
     rows = np.flatnonzero(np.isin(ds.shard_of_item, shards)).tolist()
     mus, sds = [], []
     with torch.no_grad():

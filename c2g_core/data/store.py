@@ -88,6 +88,12 @@ def parse_shard_name(name: str) -> tuple[int, int, int] | None:
     return (int(m.group(1)), int(m.group(2)), int(m.group(3) or 0)) if m else None
 
 
+def is_top_up_shard(path: str | Path) -> bool:
+    """Whether a shard file is a top-up: a one-shard pass (``--shard all/1``, ``shard_000_of_001_seed<s>.npz``)."""
+    key = parse_shard_name(Path(path).name)
+    return key is not None and key[1] == 1
+
+
 def shard_path(root: Path, split: str, index: int, count: int, seed: int = 0) -> Path:
     """Path of a final shard."""
     return Path(root) / split / shard_name(index, count, seed)

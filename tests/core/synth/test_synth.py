@@ -180,6 +180,13 @@ def test_shards_list_pass_by_pass(tmp_path: Path) -> None:
     ]  # fmt: skip
 
 
+def test_top_up_shards_are_the_one_shard_passes() -> None:
+    assert gs.is_top_up_shard(Path("train/shard_000_of_001_seed3.npz"))
+    assert not gs.is_top_up_shard("train/shard_000_of_053.npz")
+    assert not gs.is_top_up_shard("train/shard_004_of_053_seed1.npz")
+    assert not gs.is_top_up_shard("notes.txt")
+
+
 def test_parse_shard() -> None:
     assert synth_run.parse_shard("2/5") == ([2], 5)
     assert synth_run.parse_shard("all/3") == ([0, 1, 2], 3)
