@@ -15,11 +15,13 @@ import io
 import pstats
 import time
 
+from c2g_core.allocator import keep_freed_memory
 from c2g_core.geometry import load_object
 from c2g_core.pipeline import GraspEngine
 
 
 def main() -> None:
+    keep_freed_memory()  # as the c2g commands do (C2G_MALLOC=default: glibc's own settings)
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--object", default="mug", help="bundled object name or mesh file (default: mug)")
     ap.add_argument("--grasps", type=int, default=16, help="grasps refined together (default: 16)")

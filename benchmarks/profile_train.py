@@ -21,6 +21,7 @@ from pathlib import Path
 
 import torch
 
+from c2g_core.allocator import keep_freed_memory
 from c2g_core.geometry import load_object
 from c2g_core.hand import default_hand
 from c2g_core.networks.contact_cvae import ContactCVAE
@@ -31,6 +32,7 @@ from c2g_core.train.trainer import Trainer
 
 
 def main() -> None:
+    keep_freed_memory()  # as the c2g commands do (C2G_MALLOC=default: glibc's own settings)
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--net", choices=("graspnet", "contact_cvae"), default="graspnet")
     ap.add_argument("--preset", default="cpu", help="training preset (default: cpu)")

@@ -43,7 +43,8 @@ def main() -> None:
     near = np.mean([np.isfinite(d).mean() for d in dists])
     w = engine.hand.weights.max(dim=1).values.numpy()
     print(f"{len(verts)} hands of {engine.hand.num_verts} vertices, {len(points)} object points")
-    print(f"KD-tree build {build * 1e3:.2f} ms, query with a {CUTOFF_M * 100:.0f} cm bound {query * 1e3:.2f} ms per hand")
+    bound = f"{CUTOFF_M * 100:.0f} cm"
+    print(f"KD-tree build {build * 1e3:.2f} ms, query with a {bound} bound {query * 1e3:.2f} ms per hand")
     print(f"object points within {CUTOFF_M * 100:.0f} cm of the hand: {near:.0%}")
     print(f"vertices blended by skinning: largest weight < 0.9: {(w < 0.9).mean():.0%}, < 0.7: {(w < 0.7).mean():.0%}")
 

@@ -11,6 +11,7 @@ from typing import Annotated, Literal
 
 import tyro
 
+from c2g_core.allocator import keep_freed_memory
 from c2g_core.atomic import write_bytes_atomic
 from c2g_core.errors import ArgumentError, user_errors_as_one_line
 from c2g_core.pipeline import EngineConfig
@@ -153,6 +154,7 @@ def main(cfg: VizConfig) -> None:
 
 def entrypoint() -> None:
     """Run ``c2g-viz``."""
+    keep_freed_memory()
     cfg = tyro.cli(VizConfig)
     with user_errors_as_one_line("c2g-viz"):
         main(cfg)

@@ -27,6 +27,7 @@ import torch
 import trimesh
 import tyro
 
+from c2g_core import allocator
 from c2g_core.device import resolve_device
 from c2g_core.geometry import load_object
 from c2g_core.geometry.contact import compute_contact_map
@@ -439,6 +440,7 @@ def run_bench(cfg: BenchConfig) -> dict:
         "meta": {"quick": cfg.quick, "weights": weights, "object": obj.name, "torch": torch.__version__,
                  "threads": torch.get_num_threads(), "machine": platform.processor() or platform.machine(),
                  "device": torch.cuda.get_device_name(engine.device) if engine.device.type == "cuda" else "cpu",
+                 "malloc": allocator.describe(),
                  "note": "wall-clock medians on a shared machine; other processes' load affects them, ratios less so",
                  "config": {"steps": cfg.steps, "ks": list(cfg.ks), "pap_grasps": cfg.pap_grasps,
                             "repeats": cfg.repeats}},

@@ -7,6 +7,7 @@ from collections.abc import Callable
 
 import tyro
 
+from c2g_core.allocator import keep_freed_memory
 from c2g_core.errors import user_errors_as_one_line
 from c2g_core.scripts import bench, check, convert_mano, data, evaluate, generate, train
 
@@ -37,6 +38,7 @@ def _subcommands() -> dict:
 
 def entrypoint() -> None:
     """Run the ``c2g`` command line."""
+    keep_freed_memory()
     tyro.extras.subcommand_cli_from_dict(_subcommands(), description="c2g: Contact2Grasp, runnable out of the box.")
 
 
