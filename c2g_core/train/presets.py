@@ -48,8 +48,10 @@ GRASP_MODELS = {
     "paper": GraspNetConfig(encoder=_PAPER_ENC4),
     # In the contact frame: equivariant by construction, which a CPU budget cannot learn from augmentation. The
     # joint-limit term keeps the fingers anatomical; without it the penalty rose to 7 rad² (docs/model_card.md).
+    # λ_cst is a tenth of the paper's: the summed consistency term at 0.05 dominates the gradient and GraspNet
+    # cannot fit its data (model card, "Why GraspNet underfits"; val vertex error 2.55 against 3.37 cm).
     "cpu": GraspNetConfig(encoder=_CPU_ENC4, hidden_widths=(512, 256, 256, 128), frame="contact",
-                          weights=GraspLossWeights(joint_limit=0.05)),  # fmt: skip
+                          weights=GraspLossWeights(joint_limit=0.05, consistency=0.005)),  # fmt: skip
     "smoke": GraspNetConfig(encoder=_SMOKE_ENC4, hidden_widths=(32, 32, 16, 16)),
 }
 PARAM2MESH_MODELS = {
