@@ -1,9 +1,10 @@
 """Keep freed memory for reuse: glibc ``malloc`` settings for torch's CPU tensors.
 
 torch allocates its CPU tensors with ``malloc``. glibc serves large blocks with ``mmap`` and hands freed memory at
-the top of the heap back to the kernel, so a training or refinement step that frees and reallocates the same
-tensors every step takes fresh pages each time: a page fault and a zeroed page per 4 kB. On the 2-core CPU of
-docs/performance.md this was about a quarter of a GraspNet training step's CPU time (system time).
+the top of the heap back to the kernel, so a training step that frees and reallocates the same large tensors every
+step takes fresh pages each time: a page fault and a zeroed page per 4 kB. On the 2-core CPU of
+docs/performance.md this was about a quarter of a GraspNet training step's CPU time (system time), and keeping the
+memory made the step 1.5x faster; refinement, whose tensors are small, does not change.
 :func:`keep_freed_memory` tells glibc to serve every block from the heap and to keep what is freed, so the next
 step reuses it. The price: the process keeps its peak memory until it exits.
 
