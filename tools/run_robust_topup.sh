@@ -39,8 +39,8 @@ fi
 if [ "$WHICH" = test3 ]; then
 $PY -m c2g_core.scripts.main data synth default --split test --out "$OUT" --shard all/1 --seed 10 --grasps-per-object 5 --max-rounds 24 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids proc_can_41456
 fi
-# Train, second group (2026-12-22, session 5): train shards 000-019 (both seeds) are re-judged; of their objects
-# these 44 have 3-9 grasps at the bar (`tools/robust_topup.py --split train --target 10 --judged-only --seed 4`).
+# Train, second group (2026-12-22, session 5): train shards 000-018 (both seeds) and 019 (seed 0) were re-judged;
+# of the objects whose grasps all were, these 44 have 3-9 grasps at the bar (`tools/robust_topup.py --split train --target 10 --judged-only --seed 4`).
 if [ "$WHICH" = train2 ]; then
 $PY -m c2g_core.scripts.main data synth default --split train --out "$OUT" --shard all/1 --seed 4 --grasps-per-object 5 --max-rounds 12 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids pb_blob_098 proc_bottle_01652 proc_bottle_03358 proc_bottle_55986 proc_bottle_60655 proc_bottle_81312 proc_bowl_63124 proc_box_79918 proc_box_96229 proc_camera_19950 proc_camera_45023 proc_camera_56999 proc_camera_75821 proc_camera_76686 proc_camera_94209 proc_cellphone_18322 proc_cellphone_22620 proc_cellphone_56223 proc_cellphone_72984 proc_cellphone_75781 proc_cellphone_76910 proc_cellphone_89856 proc_cellphone_92718 proc_cellphone_96683 proc_cellphone_98289 proc_mug_21444 proc_mug_72001 proc_remote_03999 proc_remote_31799 proc_remote_35701 proc_remote_86869
 $PY -m c2g_core.scripts.main data synth default --split train --out "$OUT" --shard all/1 --seed 5 --grasps-per-object 10 --max-rounds 12 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids pb_blob_014 proc_banana_05210 proc_banana_74903 proc_bottle_00273 proc_bottle_39413 proc_bottle_64930 proc_box_96931 proc_cellphone_04968 proc_cellphone_43824 proc_remote_21085 proc_remote_59367 proc_remote_78966 proc_remote_98525
