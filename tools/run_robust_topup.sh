@@ -2,7 +2,7 @@
 # The robust top-up of C2G-Synth's splits, frozen as tools/robust_topup.py printed it on 2026-12-18
 # after each split was re-judged (the objects the robust bar left short of 20 grasps, grouped by how many they
 # lack). Resumable: rerun this script (finished shards are skipped; per-object checkpoints under
-# assets/data/grasps/.partial resume). Usage: tools/run_robust_topup.sh [test|val|all|test2|test3|train1|train2]
+# assets/data/grasps/.partial resume). Usage: tools/run_robust_topup.sh [test|val|all|test2|test3|val2|train1|train2]
 # (default all: test and val).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -44,4 +44,9 @@ fi
 if [ "$WHICH" = train2 ]; then
 $PY -m c2g_core.scripts.main data synth default --split train --out "$OUT" --shard all/1 --seed 4 --grasps-per-object 5 --max-rounds 12 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids pb_blob_098 proc_bottle_01652 proc_bottle_03358 proc_bottle_55986 proc_bottle_60655 proc_bottle_81312 proc_bowl_63124 proc_box_79918 proc_box_96229 proc_camera_19950 proc_camera_45023 proc_camera_56999 proc_camera_75821 proc_camera_76686 proc_camera_94209 proc_cellphone_18322 proc_cellphone_22620 proc_cellphone_56223 proc_cellphone_72984 proc_cellphone_75781 proc_cellphone_76910 proc_cellphone_89856 proc_cellphone_92718 proc_cellphone_96683 proc_cellphone_98289 proc_mug_21444 proc_mug_72001 proc_remote_03999 proc_remote_31799 proc_remote_35701 proc_remote_86869
 $PY -m c2g_core.scripts.main data synth default --split train --out "$OUT" --shard all/1 --seed 5 --grasps-per-object 10 --max-rounds 12 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids pb_blob_014 proc_banana_05210 proc_banana_74903 proc_bottle_00273 proc_bottle_39413 proc_bottle_64930 proc_box_96931 proc_cellphone_04968 proc_cellphone_43824 proc_remote_21085 proc_remote_59367 proc_remote_78966 proc_remote_98525
+fi
+# Second round for val (2026-12-22, session 6): 24 of 30 val objects at 20; the flashlight is the one short that
+# is not of a hard category (18 at the bar).
+if [ "$WHICH" = val2 ]; then
+$PY -m c2g_core.scripts.main data synth default --split val --out "$OUT" --shard all/1 --seed 7 --grasps-per-object 5 --max-rounds 12 --iterations 400 --filter.robust-runs 8 --filter.min-hold-rate 0.75 --object-ids proc_flashlight_79602
 fi

@@ -32,7 +32,7 @@ import torch
 from c2g_core.assets import DEFAULT_GRASPS_ROOT
 from c2g_core.data.export import points_seed
 from c2g_core.data.formats import DatasetFormatError, DatasetNotFoundError, atomic_save_npy, atomic_save_npz
-from c2g_core.data.store import GRASP_SET_MIN_HOLD_RATE, grasp_set_mask, list_shards, robust_mask
+from c2g_core.data.store import SplitBar, grasp_set_mask, list_shards, resolve_min_hold_rate, robust_mask
 from c2g_core.data.store import min_grasps_per_object as split_min_grasps
 from c2g_core.geometry.contact import compute_contact_map
 from c2g_core.geometry.sampling import sample_surface_points
@@ -136,8 +136,9 @@ class C2GSynthDataset(torch.utils.data.Dataset):
         min_grasps_per_object: Leave out objects with fewer grasps (default: the split's grasp-set rule,
             :func:`~c2g_core.data.store.min_grasps_per_object`, 20 for val and test; 1 keeps every grasp).
         min_hold_rate: Leave out re-judged grasps whose robust hold rates (both tests) are below this; grasps of
-            shards that were not re-judged stay. The object minimum counts the grasps that remain. Default: the
-            grasp sets' bar, :data:`~c2g_core.data.store.GRASP_SET_MIN_HOLD_RATE`; None keeps every grasp.
+            shards that were not re-judged stay. The object minimum counts the grasps that remain. Default
+            ``"split"``: the split's grasp-set bar, :func:`~c2g_core.data.store.grasp_set_min_hold_rate`; None keeps
+            every grasp.
 
     Raises:
         DatasetNotFoundError: The split folder is missing or holds no shard (the message says how to make it).
@@ -156,7 +157,7 @@ class C2GSynthDataset(torch.utils.data.Dataset):
         cache_dir: str | Path | None = None,
         transform: Callable[[GraspSample], GraspSample] | None = None,
         min_grasps_per_object: int | None = None,
-        min_hold_rate: float | None = GRASP_SET_MIN_HOLD_RATE,
+        min_hold_rate: SplitBar = "split",
     ) -> None:
         self.split = split
         self.split_dir = Path(root) / split
@@ -179,6 +180,7 @@ class C2GSynthDataset(torch.utils.data.Dataset):
             recipes.update({r.object_id: r for r in split_recipes})
         self._recipes = recipes
         read = [(path, *_read_shard(path)) for path in shard_paths]
+        min_hold_rate = resolve_min_hold_rate(min_hold_rate, split)
         robust = [robust_mask(data, min_hold_rate) for _, data, _ in read]
         min_grasps = split_min_grasps(split) if min_grasps_per_object is None else int(min_grasps_per_object)
         all_ids = np.concatenate([data["object_id"].astype(str)[ok] for (_, data, _), ok in zip(read, robust)])

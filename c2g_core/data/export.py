@@ -49,13 +49,14 @@ def pose_hands(hand: HandModel, cols: dict[str, np.ndarray], idx: np.ndarray) ->
 def export_split(
     hand: HandModel, root: Path, split: str, out: Path, limit: int | None = None,
     num_points: int = 2048, catalog: Path = DEFAULT_CATALOG_PATH, min_grasps: int | None = None,
-    min_hold_rate: float | None = gs.GRASP_SET_MIN_HOLD_RATE,
+    min_hold_rate: gs.SplitBar = "split",
 ) -> list[Path]:
     """Export the first ``limit`` objects of a split's grasp set; returns the written object folders.
 
     ``min_grasps`` leaves out objects with fewer grasps (default: the split's rule,
     :func:`~c2g_core.data.store.min_grasps_per_object`; 1 exports every object that has a grasp);
-    ``min_hold_rate`` leaves out re-judged grasps below that robust hold rate (None keeps them).
+    ``min_hold_rate`` leaves out re-judged grasps below that robust hold rate (None keeps them; ``"split"``: the
+    split's grasp-set bar, :func:`~c2g_core.data.store.grasp_set_min_hold_rate`).
     """
     cols = gs.load_split_grasps(root, split, min_grasps, min_hold_rate)
     recipes = {r.object_id: r for r in read_catalog(catalog)[split]}

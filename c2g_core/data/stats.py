@@ -12,9 +12,9 @@ from scipy.spatial.transform import Rotation
 from c2g_core.data.store import (
     ALL_COLUMNS,
     DEFAULT_MIN_HOLD_RATE,
-    GRASP_SET_MIN_HOLD_RATE,
     concat_columns,
     list_shards,
+    grasp_set_min_hold_rate,
     min_grasps_per_object,
     parse_shard_name,
     read_npz,
@@ -131,15 +131,16 @@ def summarize_split(
 
     ``passes`` maps each seed to ``{"done": finished shards, "total": shards of that pass}``. With a ``catalog``
     the summary also counts the split's objects that reach the size bars and its grasp set (:func:`coverage`, over
-    the grasps the readers keep by default; ``robust_coverage`` the same with the robust filter applied); every
-    other figure covers all stored grasps, and ``robust`` says how many were re-judged and passed
-    (:func:`robust_summary`); with the hand's rest
-    palm normal ``palmar_rest`` it summarises the approach directions (:func:`approach_summary`).
+    the grasps the readers keep by default, i.e. with the split's ``grasp_set_min_hold_rate``; ``robust_coverage``
+    the same with the robust filter applied); every other figure covers all stored grasps, and ``robust`` says how
+    many were re-judged and passed (:func:`robust_summary`); with the hand's rest palm normal ``palmar_rest`` it
+    summarises the approach directions (:func:`approach_summary`).
     """
     shards = list_shards(root, split)
     parts = [read_npz(p) for p in shards]
     cols = concat_columns(parts, ALL_COLUMNS) if parts else None
-    kept = select_rows(cols, robust_mask(cols, GRASP_SET_MIN_HOLD_RATE)) if cols is not None else None
+    bar = grasp_set_min_hold_rate(split)
+    kept = select_rows(cols, robust_mask(cols, bar)) if cols is not None else None
     robust_kept = select_rows(cols, robust_mask(cols, DEFAULT_MIN_HOLD_RATE)) if cols is not None else None
     ids = [r.object_id for r in read_catalog(catalog).get(split, [])] if catalog is not None else []
     passes: dict[str, dict[str, int]] = {}
@@ -150,6 +151,7 @@ def summarize_split(
     partial_objects = sorted(p.stem for p in (Path(root) / ".partial" / split).glob("shard_*/*.npz"))
     return {
         "split": split,
+        "grasp_set_min_hold_rate": bar,
         "shards_done": len(shards),
         "passes": dict(sorted(passes.items(), key=lambda kv: int(kv[0]))),
         "per_shard": {p.name: int(len(c["object_id"])) for p, c in zip(shards, parts)},

@@ -22,6 +22,8 @@ import re
 import zipfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from types import MappingProxyType
+from typing import Literal
 
 import numpy as np
 
@@ -215,10 +217,39 @@ The dataset asks more than the metric's robust success (0.5, :data:`c2g_core.met
 GT grasps are the networks' targets and the evaluation's reference, so they should hold whatever simulation judges
 them (docs/robust_test.md). Grasps of shards that were not re-judged (NaN) always pass."""
 
-GRASP_SET_MIN_HOLD_RATE: float | None = None
-"""The bar the readers apply by default. None (for now): the re-judged hold rates are recorded but the grasp sets
-stay as synthesised until the robust top-up synthesis brings them back to their size bars (docs/robust_test.md,
-"Switching the grasp sets"); then this becomes :data:`DEFAULT_MIN_HOLD_RATE`."""
+GRASP_SET_MIN_HOLD_RATE: Mapping[str, float | None] = MappingProxyType(
+    {"train": None, "val": DEFAULT_MIN_HOLD_RATE, "test": DEFAULT_MIN_HOLD_RATE}
+)
+"""The robust bar each split's grasp set applies by default (None: every stored grasp; a split not named here: None).
+
+val and test switched to :data:`DEFAULT_MIN_HOLD_RATE` once the robust top-up brought 80 % of their objects back to
+20 grasps at the bar; train stays as synthesised until its re-judging and top-up bring it back to its size bars
+(docs/robust_test.md, "Switching the grasp sets"). Reverting a split is one entry here; the readers take
+``min_hold_rate=None`` (every grasp) or a number to override it for one call."""
+
+SplitBar = float | None | Literal["split"]
+"""A reader's ``min_hold_rate``: a bar in [0, 1], None for every grasp, or ``"split"`` for
+:func:`grasp_set_min_hold_rate` of the split being read (the default)."""
+
+
+def grasp_set_min_hold_rate(split: str) -> float | None:
+    """The robust bar of ``split``'s grasp set (:data:`GRASP_SET_MIN_HOLD_RATE`)."""
+    return GRASP_SET_MIN_HOLD_RATE.get(split)
+
+
+def resolve_min_hold_rate(min_hold_rate: SplitBar, split: str) -> float | None:
+    """A reader's ``min_hold_rate`` as a number or None: ``"split"`` becomes the split's grasp-set bar.
+
+    Raises:
+        ValueError: A number outside [0, 1], or a string other than ``"split"``.
+    """
+    if min_hold_rate == "split":
+        return grasp_set_min_hold_rate(split)
+    if min_hold_rate is None:
+        return None
+    if isinstance(min_hold_rate, str) or not 0.0 <= float(min_hold_rate) <= 1.0:
+        raise ValueError(f"min_hold_rate must be in [0, 1], None or 'split', got {min_hold_rate!r}")
+    return float(min_hold_rate)
 
 
 def robust_mask(cols: Mapping[str, np.ndarray], min_hold_rate: float | None) -> np.ndarray:
@@ -235,7 +266,7 @@ def robust_mask(cols: Mapping[str, np.ndarray], min_hold_rate: float | None) -> 
 
 
 def load_split_grasps(
-    root: Path, split: str, min_grasps: int | None = None, min_hold_rate: float | None = GRASP_SET_MIN_HOLD_RATE
+    root: Path, split: str, min_grasps: int | None = None, min_hold_rate: SplitBar = "split"
 ) -> dict[str, np.ndarray]:
     """The grasp set of a split (every final shard, in :func:`list_shards` order) as one column dict.
 
@@ -243,11 +274,12 @@ def load_split_grasps(
         root: Folder that holds ``<split>/shard_*.npz``.
         split: Split name.
         min_grasps: Leave out objects with fewer grasps (default :func:`min_grasps_per_object`; 1 keeps all).
-        min_hold_rate: Leave out re-judged grasps whose robust hold rates are below this (None keeps them); the
-            object minimum counts the grasps that remain.
+        min_hold_rate: Leave out re-judged grasps whose robust hold rates are below this (None keeps them; default
+            ``"split"``: the split's grasp-set bar, :func:`grasp_set_min_hold_rate`); the object minimum counts the
+            grasps that remain.
     """
     cols = concat_columns([read_npz(p) for p in list_shards(root, split)], ALL_COLUMNS)
-    cols = select_rows(cols, robust_mask(cols, min_hold_rate))
+    cols = select_rows(cols, robust_mask(cols, resolve_min_hold_rate(min_hold_rate, split)))
     need = min_grasps_per_object(split) if min_grasps is None else int(min_grasps)
     keep, left_out = grasp_set_mask(cols["object_id"], need)
     if left_out:

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Annotated, Union
 
 import tyro
 
+from c2g_core.data.store import SplitBar
 from c2g_core.objects.catalog import DEFAULT_CATALOG_PATH
 from c2g_core.synth.filter import FilterConfig
 from c2g_core.synth.optimise import OptimConfig
@@ -76,9 +77,10 @@ class ExportCommand:
     """Object surface points per object (seeded) for the contact maps."""
     catalog: Path = DEFAULT_CATALOG_PATH
     """Object catalog JSON."""
-    min_hold_rate: float | None = None
-    """Export only grasps whose robust hold rates (gravity −z and palm-out, `c2g data rejudge`) are at least this,
-    e.g. 0.75; None exports them all. The per-object minimum counts the grasps that remain."""
+    min_hold_rate: SplitBar = "split"
+    """Export only grasps whose robust hold rates (gravity −z and palm-out, `c2g data rejudge`) are at least this;
+    None exports them all; `split` (default) the split's grasp-set bar (0.75 for val and test, none for train until
+    its robust top-up is done). The per-object minimum counts the grasps that remain."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -223,7 +225,9 @@ def print_stats(cfg: StatsCommand) -> None:
             line += f"; of its {r['catalog_objects']} objects {bars}"
             gset = r["grasp_set"]
             if gset["min_grasps"] > 1:
-                line += (f"; grasp set (≥ {gset['min_grasps']} each) {gset['grasps']} grasps on {gset['objects']} "
+                bar = r["grasp_set_min_hold_rate"]
+                robust = f", both hold rates ≥ {bar:.2f}" if bar is not None else ""
+                line += (f"; grasp set (≥ {gset['min_grasps']} each{robust}) {gset['grasps']} grasps on {gset['objects']} "
                          f"objects, left out: " + ", ".join(f"{k} {v}" for k, v in gset["left_out"].items()))
         if r["in_progress_objects"]:
             line += f"; {len(r['in_progress_objects'])} objects of unfinished shards done"

@@ -6,7 +6,7 @@ import dataclasses
 from pathlib import Path
 from typing import Literal
 
-from c2g_core.data.store import GRASP_SET_MIN_HOLD_RATE
+from c2g_core.data.store import SplitBar
 from c2g_core.device import DeviceSpec
 from c2g_core.networks.contact_cvae import ContactCVAEConfig
 from c2g_core.networks.graspnet import GraspNetConfig
@@ -97,10 +97,10 @@ class RunConfig:
     """Run folder: checkpoints/, train_log.csv, val_log.csv, curves.png, config.yaml and the final model."""
     data: Path | None = None
     """Root of the C2G-Synth dataset (None: a small built-in synthetic set, for smoke runs)."""
-    min_hold_rate: float | None = GRASP_SET_MIN_HOLD_RATE
+    min_hold_rate: SplitBar = "split"
     """Train and validate only on C2G-Synth grasps whose robust hold rates (gravity −z and palm-out) are at least
-    this, plus those of shards that were not re-judged; None uses every grasp (the default until the grasp sets
-    switch to the robust filter, see docs/robust_test.md)."""
+    this, plus those of shards that were not re-judged; None uses every grasp; `split` (default) each split's
+    grasp-set bar (val 0.75; train every grasp until its robust top-up is done, see docs/robust_test.md)."""
     resume: bool = False
     """Continue from the newest checkpoint in `out/checkpoints` (without it, an existing run is an error)."""
     hand: Path | None = None

@@ -10,6 +10,7 @@ import pytest
 import torch
 
 import c2g_core.data.datasets as datasets_mod
+import c2g_core.data.store as gs
 from c2g_core.data.datasets import C2GSynthDataset, collate_grasp_samples, default_cache_dir
 from c2g_core.data.export import object_points
 from c2g_core.data.formats import DatasetFormatError, DatasetNotFoundError
@@ -224,3 +225,19 @@ def test_the_robust_filter_drops_grasps_that_do_not_hold_and_keeps_unjudged_shar
     # the object minimum counts what the filter leaves: the can keeps one grasp, so a minimum of 2 drops it
     assert set(C2GSynthDataset("train", min_hold_rate=0.75, min_grasps_per_object=2, **kw).object_ids) == {
         RECIPES[1].object_id}
+
+
+def test_by_default_each_split_applies_its_own_grasp_set_bar(hand, tmp_path) -> None:
+    root = tmp_path / "grasps"
+    catalog = tmp_path / "objects.json"
+    write_entries(catalog, [CatalogEntry(r, s, (0.1, 0.1, 0.1), 1e-4, 100) for r in RECIPES for s in ("train", "val")])
+    hold = ([1.0] * 20 + [0.5] * 5, [1.0] * 25)  # 20 hold in every run, 5 only in half of them under −z
+    for split in ("train", "val"):
+        _write_shard(root / split / "shard_000_of_001.npz", hand, [0] * 25, hold=hold)
+    kw = dict(root=root, catalog=catalog, hand=hand, num_points=N, cache_dir=tmp_path / "c", min_grasps_per_object=1)
+    assert gs.grasp_set_min_hold_rate("val") == gs.DEFAULT_MIN_HOLD_RATE and gs.grasp_set_min_hold_rate("train") is None
+    assert len(C2GSynthDataset("val", **kw)) == 20 and C2GSynthDataset("val", **kw).min_hold_rate == 0.75
+    assert len(C2GSynthDataset("train", **kw)) == 25  # train keeps every grasp until its robust top-up is done
+    assert len(C2GSynthDataset("val", min_hold_rate=None, **kw)) == 25
+    with pytest.raises(ValueError, match="min_hold_rate must be in"):
+        gs.resolve_min_hold_rate(1.5, "val")

@@ -80,6 +80,9 @@ def test_readers_apply_a_hold_rate_bar_and_keep_shards_not_judged(rejudged, tmp_
     want = (cols["hold_rate"] >= bar) & (cols["hold_rate_palm"] >= bar)
     kept = gs.load_split_grasps(root, "test", min_grasps=1, min_hold_rate=bar)
     assert len(kept["object_id"]) == int(want.sum())
+    test_bar = gs.grasp_set_min_hold_rate("test")  # the default: the test grasp set's own bar
+    want_default = (cols["hold_rate"] >= test_bar) & (cols["hold_rate_palm"] >= test_bar)
+    assert len(gs.load_split_grasps(root, "test", min_grasps=1)["object_id"]) == int(want_default.sum())
     plain = gs.load_split_grasps(original.parent.parent, "test", min_grasps=1, min_hold_rate=bar)
     assert len(plain["object_id"]) == len(gs.read_npz(original)["object_id"])  # not judged: kept, NaN columns
     assert np.isnan(plain["hold_rate"]).all()
