@@ -149,6 +149,10 @@ class SamplingConfig:
     """Hands made per grasp returned (M): M·K hands are made and the K that rank best kept (penetration volume
     under 5 cm³ first, then the grip loss; not in the paper). 1 is the paper's pipeline; the default is the best
     pipeline measured (docs/results.md, "Ranked candidates by default")."""
+    rank_by: Literal["proxy", "simulation"] = "proxy"
+    """How the M·K hands are ranked: 'proxy' (no simulation) or 'simulation': under the volume bound, the hands that
+    hold in more of 2 perturbed pybullet runs first (c2g_core.refine.ranking.RANK_PERTURB; disjoint from the
+    evaluation's runs), then the grip loss. It costs about 0.3 s per hand made on a 2-core CPU."""
     prior: LatentPrior = "standard"
     """Where the latent codes come from: 'standard' z ~ N(0, I) (the paper) or 'training-codes' (the posterior of a
     random training map, from codes shipped beside the weights)."""
@@ -393,8 +397,9 @@ class GraspEngine:
         ``cfg`` says how many grasps (``num_grasps``), the seed, the candidates per kept grasp and the refinement;
         the keywords, when given, replace its fields (``k`` is ``num_grasps``; ``mode`` and ``steps`` those of
         ``cfg.refine``). With ``candidates`` = M > 1 (default :data:`DEFAULT_CANDIDATES`), M·k hands are made and the
-        best k kept, best first, ranked without simulation by :func:`c2g_core.refine.ranking.rank_grasps`
-        (penetration volume under 5 cm³, then the grip loss). M = 1 is the paper's pipeline. ``on_step(step, params,
+        best k kept, best first, ranked by :func:`c2g_core.refine.ranking.rank_grasps` (penetration volume under
+        5 cm³, then the grip loss; with ``cfg.rank_by = "simulation"`` the hold rate in 2 pybullet runs before the
+        grip loss). M = 1 is the paper's pipeline. ``on_step(step, params,
         terms)`` is called after every refinement step (e.g. for a progress bar).
         """
         cfg = cfg if cfg is not None else SamplingConfig()
@@ -420,10 +425,10 @@ class GraspEngine:
         p = res.params.to_numpy()
         blocks, diverged = res.active_blocks.numpy(), res.diverged.numpy()
         if candidates > 1:
-            from c2g_core.refine.ranking import rank_grasps, score_grasps  # noqa: PLC0415 - imports the metrics
+            from c2g_core.refine.ranking import RankConfig, rank_grasps, score_grasps  # noqa: PLC0415 - the metrics
 
             t = time.perf_counter()
-            keep = rank_grasps(score_grasps(self.hand, obj, verts))[:k]
+            keep = rank_grasps(score_grasps(self.hand, obj, verts, RankConfig(by=cfg.rank_by)))[:k]
             verts, z, contact, blocks, diverged = verts[keep], z[keep], contact[keep], blocks[keep], diverged[keep]
             p = {name: v[keep] for name, v in p.items()}
             timings["rank_s"] = time.perf_counter() - t

@@ -20,7 +20,7 @@ DEFAULT_GRASPS_ROOT = ASSETS / "data" / "grasps"
 DEFAULT_CATALOG = ASSETS / "data" / "objects.json"
 SPLITS = ("train", "val", "test")
 
-RowKey = Literal["param2mesh", "wo-pap", "global", "pap", "pap-ranked", "gt", "wo-pap-gt", "pap-gt"]
+RowKey = Literal["param2mesh", "wo-pap", "global", "pap", "pap-ranked", "pap-sim-ranked", "gt", "wo-pap-gt", "pap-gt"]
 """Keys of the built-in rows (:mod:`c2g_core.evaluation.rows`); rows registered by tools add their own keys."""
 PAPER_ROWS: tuple[RowKey, ...] = ("param2mesh", "wo-pap", "global", "pap", "wo-pap-gt", "pap-gt", "gt")
 """The paper's rows (the default)."""
@@ -49,9 +49,10 @@ class EvalConfig:
     rows: tuple[RowKey | str, ...] = PAPER_ROWS
     """Rows to run (GT rows only on objects with GT grasps; param2mesh only with its weights). pap-ranked (not in
     the paper, not run by default) makes --candidates PAP hands per kept hand and keeps the best K,
-    as `c2g generate --candidates` does."""
+    as `c2g generate --candidates` does; pap-sim-ranked does the same ranked in simulation (`--rank-by
+    simulation`)."""
     candidates: int = 4
-    """Hands made per kept hand in the pap-ranked row."""
+    """Hands made per kept hand in the pap-ranked and pap-sim-ranked rows."""
     prior: LatentPrior = "standard"
     """Where every row's latent codes come from: 'standard' z ~ N(0, I) (the paper) or 'training-codes' (the
     posterior of a random training map)."""

@@ -16,6 +16,7 @@ import dataclasses
 import functools
 import hashlib
 from collections.abc import Callable
+from typing import Literal
 
 import numpy as np
 import torch
@@ -178,12 +179,16 @@ def _param2mesh(ctx: RowContext) -> HandParams | None:
     return ctx.engine.predict_param2mesh(ctx.obj.mesh, ctx.k, ctx.seed).params
 
 
-def _pap_ranked(ctx: RowContext) -> HandParams:
+def _pap_ranked(ctx: RowContext, rank_by: Literal["proxy", "simulation"] = "proxy") -> HandParams:
     refine = dataclasses.replace(ctx.cfg.refine, mode="pap")
     cfg = SamplingConfig(num_grasps=ctx.k, seed=ctx.seed, candidates=ctx.cfg.candidates, prior=ctx.cfg.prior,
-                         refine=refine)  # fmt: skip
+                         refine=refine, rank_by=rank_by)  # fmt: skip
     res = ctx.engine.synthesize(ctx.obj.mesh, cfg)
     return HandParams.from_numpy(res.global_orient, res.hand_pose, res.transl)
+
+
+def _pap_sim_ranked(ctx: RowContext) -> HandParams:
+    return _pap_ranked(ctx, "simulation")
 
 
 def _pap_gt(ctx: RowContext) -> HandParams | None:
@@ -197,6 +202,9 @@ register_row(Row("param2mesh", "Param2Mesh", "The end-to-end CVAE baseline over 
                  _param2mesh, 0))  # fmt: skip
 register_row(Row("pap-ranked", "Ours, ranked", "M·K PAP hands (M = --candidates), the best K kept by penetration "
                  "volume under 5 cm³ and then the grip loss.", _pap_ranked, 3.5, in_paper=False))  # fmt: skip
+register_row(Row("pap-sim-ranked", "Ours, ranked in simulation", "M·K PAP hands (M = --candidates), the best K "
+                 "kept by penetration volume under 5 cm³, then the hold rate in 2 pybullet runs disjoint from the "
+                 "evaluation's, then the grip loss.", _pap_sim_ranked, 3.6, in_paper=False))  # fmt: skip
 register_row(Row("wo-pap", "Ours w/o PAP", "GraspNet's hands for the sampled contact maps C′, unrefined.",
                  lambda ctx: ctx.prediction.params, 1))  # fmt: skip
 register_row(Row("global", "Ours global opt", "The same hands refined over all parameters.",

@@ -7,12 +7,18 @@ volume bound first and the grip loss second, the best of several refined hands h
 "Refinement settings": keeping the best 8 of 32 PAP hands per object gives 52.5 % GSR on val against 25.8 % for
 8 unranked ones). :meth:`c2g_core.pipeline.GraspEngine.synthesize` uses it when asked for more candidates than
 grasps.
+
+Asked to (``RankConfig.by = "simulation"``), the ranking also simulates each hand under gravity a few times
+(:data:`RANK_PERTURB`: 2 perturbed pybullet runs, one with the hand's collision mesh cropped to the object and one
+with the whole hand, start poses drawn from a seed of their own) and prefers the hands that hold in more of them.
+Those runs are disjoint from the evaluation's canonical run and from its robust test (seed 0), so a grasp kept for
+holding in them is not judged by the same noise it was chosen on.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import numpy as np
 import torch
@@ -22,7 +28,18 @@ from c2g_core.geometry.objects import ObjectMesh
 from c2g_core.hand.model import HandModel
 from c2g_core.losses.grip import grip_loss
 from c2g_core.metrics.penetration import PenetrationConfig, measure_penetration
+from c2g_core.metrics.robust import PerturbConfig, robust_displacements
+from c2g_core.metrics.simulation import SimConfig, VhacdConfig
 from c2g_core.metrics.success import MAX_VOL_CM3
+
+RankBy = Literal["proxy", "simulation"]
+"""``proxy``: the volume bound, then the grip loss (no simulation); ``simulation``: the volume bound, then the hold
+rate in the runs of :data:`RANK_PERTURB`, then the grip loss."""
+
+RANK_PERTURB = PerturbConfig(runs=2, seed=1000, vhacd_variants=(VhacdConfig(),), early_stop_runs=0)
+"""The simulations a ``simulation`` ranking runs per hand: the peer decomposition (the canonical run's, so no second
+V-HACD per object), the cropped and the whole hand mesh, start poses and solver iterations of seed 1000 (the
+evaluation's robust test draws seed 0)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,6 +50,14 @@ class RankConfig:
     """Hands whose penetration volume is at or over this rank after every hand under it (the GSR's bound)."""
     penetration: PenetrationConfig = PenetrationConfig()
     """Volume metric settings (the evaluation's)."""
+    by: RankBy = "proxy"
+    """What ranks the hands under the volume bound (:data:`RankBy`)."""
+    perturb: PerturbConfig = RANK_PERTURB
+    """The runs of a ``simulation`` ranking."""
+    sim: SimConfig = SimConfig()
+    """Base simulation settings of a ``simulation`` ranking (the paper's: gravity −z, 35 steps, 1 kg)."""
+    workers: int = 0
+    """Worker processes for a ``simulation`` ranking (0: in this process)."""
 
 
 class GraspScores(NamedTuple):
@@ -42,13 +67,16 @@ class GraspScores(NamedTuple):
     """Penetration volume (shell voxels, the evaluation's metric), cm³."""
     grip: Float[np.ndarray, " num_grasps"]
     """Grip loss against the object's sampled points (0: balanced contacts)."""
+    hold_rate: Float[np.ndarray, " num_grasps"] | None = None
+    """Share of the ranking's simulations that hold (SD < 2 cm); None for a ``proxy`` ranking."""
 
 
 def score_grasps(
     hand: HandModel, obj: ObjectMesh, hand_verts: Float[np.ndarray, "num_grasps num_verts 3"],
     cfg: RankConfig = RankConfig(),
 ) -> GraspScores:  # fmt: skip
-    """Penetration volume and grip loss of each hand (object frame, metres)."""
+    """Penetration volume and grip loss of each hand (object frame, metres), and with ``cfg.by = "simulation"`` the
+    hold rate in the ranking's simulations (hands at or over the volume bound are not simulated: they rank last)."""
     verts = np.asarray(hand_verts, dtype=np.float32)
     pen = measure_penetration(obj, verts, hand.faces.numpy(), cfg.penetration)
     k = len(verts)
@@ -56,10 +84,21 @@ def score_grasps(
     normals = torch.as_tensor(np.array(obj.normals, dtype=np.float32))[None].expand(k, -1, -1)
     with torch.no_grad():
         grip = grip_loss(points, normals, torch.as_tensor(verts), hand.prior_ids, fast_search=True)
-    return GraspScores(vol_cm3=pen.vol_cm3, grip=grip.numpy().astype(np.float64))
+    hold = None
+    if cfg.by == "simulation":
+        hold = np.zeros(k)
+        under = np.flatnonzero(np.asarray(pen.vol_cm3) < cfg.vol_bound_cm3)
+        if len(under):
+            runs = robust_displacements(obj, verts[under], hand.faces.numpy(), cfg.sim, cfg.perturb, cfg.workers)
+            hold[under] = runs.hold_rate
+    return GraspScores(vol_cm3=pen.vol_cm3, grip=grip.numpy().astype(np.float64), hold_rate=hold)
 
 
 def rank_grasps(scores: GraspScores, cfg: RankConfig = RankConfig()) -> Int[np.ndarray, " num_grasps"]:
-    """Indices of the hands, best first: under the volume bound before over it, then by grip loss, then by index."""
+    """Indices of the hands, best first: under the volume bound before over it, then (when simulated) by hold rate,
+    then by grip loss, then by index."""
     over = np.asarray(scores.vol_cm3) >= cfg.vol_bound_cm3
-    return np.lexsort((np.arange(len(over)), np.asarray(scores.grip), over))
+    keys = [np.arange(len(over)), np.asarray(scores.grip)]
+    if scores.hold_rate is not None:
+        keys.append(-np.asarray(scores.hold_rate, dtype=np.float64))
+    return np.lexsort((*keys, over))

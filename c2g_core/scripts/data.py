@@ -227,8 +227,9 @@ def print_stats(cfg: StatsCommand) -> None:
             if gset["min_grasps"] > 1:
                 bar = r["grasp_set_min_hold_rate"]
                 robust = f", both hold rates ≥ {bar:.2f}" if bar is not None else ""
-                line += (f"; grasp set (≥ {gset['min_grasps']} each{robust}) {gset['grasps']} grasps on {gset['objects']} "
-                         f"objects, left out: " + ", ".join(f"{k} {v}" for k, v in gset["left_out"].items()))
+                line += (f"; grasp set (≥ {gset['min_grasps']} each{robust}) {gset['grasps']} grasps on "
+                         f"{gset['objects']} objects, left out: "
+                         + ", ".join(f"{k} {v}" for k, v in gset["left_out"].items()))  # fmt: skip
         if r["in_progress_objects"]:
             line += f"; {len(r['in_progress_objects'])} objects of unfinished shards done"
         print(line)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -76,6 +78,20 @@ def test_candidates_keep_the_best_ranked_hands(engine: GraspEngine, mug) -> None
     assert kept.refined_blocks.shape == (2, 7) and kept.diverged.shape == (2,) and "rank_s" in kept.timings_s
     with pytest.raises(ValueError, match="candidates"):
         engine.synthesize(mug, k=2, candidates=0)
+
+
+def test_candidates_ranked_in_simulation_keep_the_hands_that_hold(engine: GraspEngine, mug) -> None:
+    from c2g_core.pipeline import SamplingConfig
+    from c2g_core.refine.ranking import RankConfig, rank_grasps, score_grasps
+
+    refine = dataclasses.replace(SamplingConfig().refine, mode="pap", steps=3)
+    every = engine.synthesize(mug, SamplingConfig(num_grasps=6, seed=3, candidates=1, refine=refine))
+    kept = engine.synthesize(mug, SamplingConfig(num_grasps=2, seed=3, candidates=3, refine=refine,
+                                                 rank_by="simulation"))  # fmt: skip
+    scores = score_grasps(engine.hand, mug, every.hand_verts, RankConfig(by="simulation"))
+    order = rank_grasps(scores)
+    np.testing.assert_allclose(kept.hand_verts, every.hand_verts[order[:2]], atol=1e-5)
+    assert scores.hold_rate is not None and scores.hold_rate[order[0]] == scores.hold_rate.max()
 
 
 

@@ -176,6 +176,7 @@ def test_rows_subset_and_files_source(setup, tmp_path) -> None:
     assert set(res["rows"]) == {"Ours w/o PAP"}  # no GT grasps for a bare file
     paper = {r.key for r in registered_rows() if r.in_paper}
     assert paper == set(ALL_ROWS) and "pap-ranked" in ROW_NAMES and "pap-ranked" not in paper
+    assert "pap-sim-ranked" in ROW_NAMES and "pap-sim-ranked" not in paper
 
 
 def test_ranked_row_keeps_the_best_of_the_candidates(setup, tmp_path) -> None:

@@ -1,13 +1,23 @@
-"""Ranking made grasps: under the volume bound first, then by grip loss; scores from the evaluation's metrics."""
+"""Ranking made grasps: under the volume bound first, then (when simulated) by hold rate, then by grip loss."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import torch
 
+from c2g_core.data import store as gs
+from c2g_core.data.export import pose_hands
 from c2g_core.geometry import load_object
+from c2g_core.geometry.objects import make_object_mesh
 from c2g_core.hand import default_hand
-from c2g_core.refine.ranking import GraspScores, RankConfig, rank_grasps, score_grasps
+from c2g_core.metrics.robust import PerturbConfig
+from c2g_core.objects import build_recipe_mesh
+from c2g_core.objects.catalog import read_catalog
+from c2g_core.refine.ranking import RANK_PERTURB, GraspScores, RankConfig, rank_grasps, score_grasps
+
+ROOT = Path(__file__).resolve().parents[3] / "assets" / "data" / "grasps"
 
 
 def test_volume_bound_first_then_grip_then_index() -> None:
@@ -16,6 +26,8 @@ def test_volume_bound_first_then_grip_then_index() -> None:
     )
     assert rank_grasps(scores).tolist() == [2, 1, 3, 5, 0, 4]
     assert rank_grasps(scores, RankConfig(vol_bound_cm3=100.0)).tolist() == [0, 2, 4, 1, 3, 5]
+    held = scores._replace(hold_rate=np.array([1.0, 0.5, 0.0, 1.0, 1.0, 0.5]))
+    assert rank_grasps(held).tolist() == [3, 1, 5, 2, 0, 4]  # under the bound: held in both runs, then half, then none
 
 
 def test_scores_see_penetration_and_one_sided_contact() -> None:
@@ -32,3 +44,21 @@ def test_scores_see_penetration_and_one_sided_contact() -> None:
     assert s.vol_cm3.shape == (2,) and s.grip.shape == (2,)
     assert s.vol_cm3[0] == 0.0 and s.vol_cm3[1] > 1.0
     assert s.grip[0] > 0.7
+
+
+def test_a_simulation_ranking_prefers_the_hand_that_holds_and_draws_its_own_runs() -> None:
+    """A committed test grasp of the mug (held in all 16 runs of its re-judging) holds; 30 cm aside it does not."""
+    cols = gs.load_split_grasps(ROOT, "test")
+    row = np.flatnonzero((cols["object_id"] == "pb_mug") & (cols["hold_rate"] == 1) & (cols["hold_rate_palm"] == 1))
+    recipe = next(r for r in read_catalog()["test"] if r.object_id == "pb_mug")
+    obj = make_object_mesh(build_recipe_mesh(recipe), "pb_mug", num_points=1024, seed=0)
+    hand = default_hand()
+    held = pose_hands(hand, cols, row[:1]).numpy()[0] - obj.T_file_obj[:3, 3]  # shards: the file's frame
+    verts = np.stack([held + [0.3, 0.0, 0.0], held]).astype(np.float32)
+    s = score_grasps(hand, obj, verts, RankConfig(by="simulation"))
+    assert s.vol_cm3[0] == 0.0 and s.vol_cm3[1] < 5.0 and s.hold_rate is not None
+    assert s.hold_rate.tolist() == [0.0, 1.0]
+    assert rank_grasps(s).tolist() == [1, 0]
+    assert score_grasps(hand, obj, verts).hold_rate is None  # the default ranking never simulates
+    # the ranking's runs are not the evaluation's: another seed, and only the canonical decomposition
+    assert RANK_PERTURB.seed != PerturbConfig().seed and len(RANK_PERTURB.vhacd_variants) == 1
