@@ -34,7 +34,7 @@ from c2g_core.geometry.contact import compute_contact_map
 from c2g_core.hand import HandModel, default_hand
 from c2g_core.metrics import measure_penetration
 from c2g_core.networks import ContactCVAE, GraspNet
-from c2g_core.pipeline import EngineConfig, GraspEngine, load_engine
+from c2g_core.pipeline import EngineConfig, GraspEngine, SamplingConfig, load_engine
 from c2g_core.refine import RefineConfig
 from c2g_core.structs import GraspSample, HandParams
 from c2g_core.train.presets import CONTACT_MODELS, CONTACT_PRESETS, GRASP_MODELS, GRASP_PRESETS
@@ -42,9 +42,10 @@ from c2g_core.train.trainer import Trainer, resolve_amp
 
 log = logging.getLogger(__name__)
 
-ItemName = Literal["hand_layer", "slider_step", "generate", "pap_batched", "penetration", "check_grasp", "training"]
-ALL_ITEMS: tuple[ItemName, ...] = ("hand_layer", "slider_step", "generate", "pap_batched", "penetration", "check_grasp",
-                                   "training")  # fmt: skip
+ItemName = Literal["hand_layer", "slider_step", "generate", "ranking", "pap_batched", "penetration", "check_grasp",
+                   "training"]  # fmt: skip
+ALL_ITEMS: tuple[ItemName, ...] = ("hand_layer", "slider_step", "generate", "ranking", "pap_batched", "penetration",
+                                   "check_grasp", "training")  # fmt: skip
 VIEWER_BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_viewer.py"
 PARENTS = [-1, 0, 1, 2, 0, 4, 5, 0, 7, 8, 0, 10, 11, 0, 13, 14]
 
@@ -229,6 +230,33 @@ def bench_generate(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
     return out
 
 
+def bench_ranking(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
+    """``synthesize`` of 8 grasps three ways, side by side from a warm engine: the paper's pipeline (one hand per
+    grasp), the default ranking of 4 candidates per grasp (penetration volume and grip loss, no simulation) and the
+    same ranked in simulation (``rank_by="simulation"``: 2 pybullet runs per candidate, the mug's decomposition
+    cached). The ratios are each against the paper's pipeline."""
+    k, m, steps = (1, 2, 2) if cfg.quick else (8, 4, cfg.steps)
+    reps = 1 if cfg.quick else 2
+    ways = {"paper": (1, SamplingConfig()), "ranked": (m, SamplingConfig()),
+            "sim_ranked": (m, SamplingConfig(rank_by="simulation"))}  # fmt: skip
+    engine.synthesize(obj, ways["sim_ranked"][1], k=1, seed=0, steps=2, candidates=2)  # warm: decomposition cache
+    out: dict[str, Any] = {"k": k, "candidates": m, "steps": steps}
+    for name, (cands, scfg) in ways.items():
+        rank_s: list[float] = []
+
+        def call(scfg: SamplingConfig = scfg, cands: int = cands, rank_s: list[float] = rank_s) -> None:
+            rank_s.append(engine.synthesize(obj, scfg, k=k, seed=1, steps=steps, candidates=cands).timings_s.get(
+                "rank_s", 0.0))  # fmt: skip
+
+        times = time_calls(call, reps, warmup=0)
+        out[name] = {**_stats(times), "rank_s": statistics.median(rank_s)}
+    for name in ("ranked", "sim_ranked"):
+        out[f"{name}_vs_paper"] = out[name]["median_s"] / out["paper"]["median_s"]
+    out["note"] = (f"time against the paper's pipeline: ranked {out['ranked_vs_paper']:.2f}×, ranked in simulation "
+                   f"{out['sim_ranked_vs_paper']:.2f}× (K = {k}, M = {m})")  # fmt: skip
+    return out
+
+
 def bench_pap_batched(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
     """PAP on 16 grasps batched vs the same 16 one after another with batch size 1 (the official code's way), and
     both with a fresh nearest-vertex search at every step instead of the neighbour lists (the same result)."""
@@ -407,8 +435,8 @@ def bench_training(cfg: BenchConfig, obj: Any, **_: Any) -> dict:
 
 ITEMS: dict[str, Callable[..., dict]] = {
     "hand_layer": bench_hand_layer, "slider_step": bench_slider_step, "generate": bench_generate,
-    "pap_batched": bench_pap_batched, "penetration": bench_penetration, "check_grasp": bench_check_grasp,
-    "training": bench_training,
+    "ranking": bench_ranking, "pap_batched": bench_pap_batched, "penetration": bench_penetration,
+    "check_grasp": bench_check_grasp, "training": bench_training,
 }  # fmt: skip
 
 

@@ -28,6 +28,9 @@ def test_quick_bench_writes_every_item(report) -> None:
     for net in ("ContactCVAE", "GraspNet"):  # quick: the smoke preset, timed once with its amp setting
         (key,) = [k for k in train if k.startswith(f"{net}/cpu/")]
         assert train[key]["samples_per_s"] > 0 and train[key]["amp_auto"] is True
+    rank = on_disk["items"]["ranking"]  # quick: 1 grasp from 2 candidates, each way
+    assert {"paper", "ranked", "sim_ranked"} <= set(rank) and rank["candidates"] == 2
+    assert rank["paper"]["rank_s"] == 0.0 and rank["sim_ranked"]["rank_s"] > 0 and rank["sim_ranked_vs_paper"] > 0
     slider = on_disk["items"]["slider_step"]
     assert slider["core"]["median_s"] > 0
     if "viewer" in slider:  # benchmarks/bench_viewer.py ran (source checkout with viser)
