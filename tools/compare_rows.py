@@ -7,6 +7,12 @@
 With ``--against``, row ``--a`` of the first file is compared with row ``--b`` (default: the same row) of the
 second, e.g. the same row under two sets of weights.
 
+An ``outside_judge.py --out`` file (one set of hands, e.g. a row written by ``export_eval_hands.py``) counts as a
+results.json with one row: its ``holds`` verdicts are the metric ``success``, its grasps are indexed in the order
+judged, and ``--a`` / ``--b`` are ignored for it:
+
+    python tools/compare_rows.py OUTSIDE_A.json --against OUTSIDE_B.json --metric success
+
 Prints the two means, the mean paired difference b − a with a bootstrap 95 % interval over objects, and how many
 grasps went down, up or stayed.
 """
@@ -29,6 +35,17 @@ def _metric(grasp: dict, name: str) -> float:
     return float(grasp[name])
 
 
+def _load(path: Path, key: str) -> tuple[list[dict], str]:
+    """The grasps of ``path`` as `c2g eval` records, and the row key to read (an outside judge's file: one row)."""
+    data = json.loads(path.read_text())
+    grasps = data["grasps"]
+    if "total" in data and grasps and "row" not in grasps[0]:  # tools/outside_judge.py
+        grasps = [{"row": path.stem, "object": g["object"], "index": g["grasp"], "success": float(g["holds"]),
+                   "vol_cm3": g["vol_cm3"], "sd_cm": g["sd_cm"]} for g in grasps]  # fmt: skip
+        return grasps, path.stem
+    return grasps, key
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("results", type=Path, help="results.json written by c2g eval")
@@ -43,9 +60,10 @@ def main() -> None:
     args.b = args.b or (args.a if args.against else "pap")
     args.a, args.b = (row_names().get(k, k) for k in (args.a, args.b))  # row keys or the table's names
     files = {"a": args.results, "b": args.against or args.results}
-    val = {}
+    val, label = {}, {}
     for side, key in (("a", args.a), ("b", args.b)):
-        grasps = json.loads(files[side].read_text())["grasps"]
+        grasps, key = _load(files[side], key)
+        label[side] = key
         if key not in {g["row"] for g in grasps}:
             raise SystemExit(f"{files[side]}: no row '{key}' (rows: {sorted({g['row'] for g in grasps})})")
         val.update({(side, g["object"], g["index"]): _metric(g, args.metric) for g in grasps if g["row"] == key})
@@ -60,7 +78,7 @@ def main() -> None:
     lo, hi = np.quantile(boot, [0.025, 0.975])
     d = b - a
     print(f"{len(pairs)} paired grasps on {len(objects)} objects, metric {args.metric}")
-    print(f"mean {args.a}: {a.mean():.3f}   mean {args.b}: {b.mean():.3f}   paired difference {d.mean():+.3f}"
+    print(f"mean {label['a']}: {a.mean():.3f}   mean {label['b']}: {b.mean():.3f}   paired difference {d.mean():+.3f}"
           f" (95 % bootstrap over objects: {lo:+.3f} … {hi:+.3f})")
     print(f"grasps lower: {(d < 0).sum()}, higher: {(d > 0).sum()}, equal: {(d == 0).sum()}")
 
