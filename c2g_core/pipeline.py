@@ -152,7 +152,8 @@ class SamplingConfig:
     rank_by: Literal["proxy", "simulation"] = "proxy"
     """How the M·K hands are ranked: 'proxy' (no simulation) or 'simulation': under the volume bound, the hands that
     hold in more of 2 perturbed pybullet runs first (c2g_core.refine.ranking.RANK_PERTURB; disjoint from the
-    evaluation's runs), then the grip loss. It costs about 0.3 s per hand made on a 2-core CPU."""
+    evaluation's runs), then the grip loss. It costs about 0.17 s per hand made on a 2-core CPU (`c2g bench --items
+    ranking`) and raised the shipped weights' E-GSR from 50 to 65 % on val, 44 to 56 % on test (docs/results.md)."""
     prior: LatentPrior = "standard"
     """Where the latent codes come from: 'standard' z ~ N(0, I) (the paper) or 'training-codes' (the posterior of a
     random training map, from codes shipped beside the weights)."""
