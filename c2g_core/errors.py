@@ -28,6 +28,10 @@ class ArgumentError(UserInputError):
     """A command-line value that cannot work (a count below 1, an output path that is a file, ...)."""
 
 
+class MissingExtraError(UserInputError):
+    """An optional dependency (a pip extra) that the asked-for feature needs is not installed."""
+
+
 @contextlib.contextmanager
 def user_errors_as_one_line(program: str) -> Iterator[None]:
     """Print a :class:`UserInputError` raised inside as ``PROGRAM: error: MESSAGE`` and exit with status 2, and

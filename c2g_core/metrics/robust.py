@@ -36,6 +36,7 @@ from jaxtyping import Float, Int
 from scipy.spatial.transform import Rotation
 from tqdm.auto import tqdm
 
+from c2g_core.errors import MissingExtraError
 from c2g_core.metrics.arrays import MeshLike, as_float64, as_int64
 from c2g_core.metrics.simulation import (
     PreparedObject,
@@ -235,6 +236,8 @@ def prepare_or_none(
     """:func:`prepare_variants`, or None (logged) when V-HACD fails: then every run reports ``sim.failure_cm``."""
     try:
         return prepare_variants(obj, sim, perturb)
+    except MissingExtraError:  # not a bad mesh: the user must install the extra
+        raise
     except Exception as err:
         logger.warning("V-HACD failed (%s: %s); every run reports %.3g cm", type(err).__name__, err, sim.failure_cm)
         return None

@@ -50,6 +50,7 @@ import trimesh
 from jaxtyping import Float, Int
 from tqdm.auto import tqdm
 
+from c2g_core.errors import MissingExtraError
 from c2g_core.geometry.distance import signed_distance
 from c2g_core.metrics.arrays import MeshLike, as_float64, as_int64, mesh_arrays, mesh_key
 
@@ -181,11 +182,16 @@ def _silence_fds(fds: tuple[int, ...] = (1,)) -> Iterator[None]:
 
 def _pybullet() -> ModuleType:
     """Import pybullet (it prints a build banner to stderr from C, so silence it)."""
-    if "pybullet" in sys.modules:
+    if sys.modules.get("pybullet") is not None:
         return sys.modules["pybullet"]
-    with _silence_fds((1, 2)):
-        import pybullet  # noqa: PLC0415 (lazy by design: importing c2g_core never imports pybullet)
-
+    try:
+        with _silence_fds((1, 2)):
+            import pybullet  # noqa: PLC0415 (lazy by design: importing c2g_core never imports pybullet)
+    except ImportError as err:
+        raise MissingExtraError(
+            "the simulation (--simulate, --rank-by simulation, c2g check, c2g eval, c2g data synth) needs pybullet, "
+            "which is not installed: pip install -e '.[sim]' (or pybullet==3.2.7)"
+        ) from err
     return pybullet
 
 
@@ -374,6 +380,8 @@ def simulate_prepared(
     """
     try:
         return 100.0 * _simulate(prepared, hand_verts, faces, cfg, start_shift_m, start_quat_xyzw)
+    except MissingExtraError:  # not a bad mesh: the user must install the extra
+        raise
     except Exception as err:  # pybullet raises plain errors on bad meshes
         logger.warning("simulation failed (%s: %s); reporting %.3g cm", type(err).__name__, err, cfg.failure_cm)
         return float(cfg.failure_cm)
@@ -409,6 +417,8 @@ def simulation_displacement(
             if obj_faces is None:
                 raise ValueError("obj_faces is required unless a PreparedObject is given")
             prepared = prepare_object((obj_vertices, obj_faces), cfg)
+    except MissingExtraError:  # not a bad mesh: the user must install the extra
+        raise
     except Exception as err:
         logger.warning("V-HACD failed (%s: %s); reporting %.3g cm", type(err).__name__, err, cfg.failure_cm)
         return float(cfg.failure_cm)
@@ -450,6 +460,8 @@ def simulation_displacements(
     k = hv.shape[0]
     try:
         prepared = prepare_object(obj, cfg)
+    except MissingExtraError:  # not a bad mesh: the user must install the extra
+        raise
     except Exception as err:
         logger.warning("V-HACD failed (%s: %s); reporting %.3g cm", type(err).__name__, err, cfg.failure_cm)
         return np.full(k, float(cfg.failure_cm))

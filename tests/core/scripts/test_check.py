@@ -102,3 +102,16 @@ def test_read_grasps_refuses_out_of_range_faces(tmp_path) -> None:
     np.savez(tmp_path / "g.npz", hand_verts=np.zeros((1, 3, 3)), hand_faces=np.array([[0, 1, 5]]))
     with pytest.raises(GraspInputError, match="face indices"):
         read_grasps(tmp_path / "g.npz")
+
+
+def test_check_without_pybullet_is_one_line_that_names_the_extra(tmp_path) -> None:
+    obj, grasps, _, _ = _scene(tmp_path)
+    # A run where pybullet cannot be imported: the simulation's first use must name the pip extra, in one line.
+    code = ("import sys; sys.modules['pybullet'] = None; sys.argv = ['c2g', 'check', '--object', sys.argv[1], "
+            "'--grasps', sys.argv[2], '--workers', '1', '--no-progress']; "
+            "from c2g_core.scripts.main import entrypoint; entrypoint()")  # fmt: skip
+    proc = subprocess.run([sys.executable, "-c", code, str(obj), str(grasps)], capture_output=True, text=True,
+                          check=False)  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    (line,) = proc.stderr.strip().splitlines()
+    assert line.startswith("c2g check: error:") and "pybullet" in line and ".[sim]" in line
