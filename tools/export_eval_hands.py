@@ -21,10 +21,9 @@ import torch
 
 from c2g_core.atomic import write_atomic
 from c2g_core.data import store as gs
-from c2g_core.evaluation import EvalConfig, resolve_objects
+from c2g_core.evaluation import objects_of_run
 from c2g_core.evaluation.rows import row_names
 from c2g_core.hand import default_hand
-from c2g_core.pipeline import EngineConfig
 
 
 def main() -> None:
@@ -38,10 +37,7 @@ def main() -> None:
     engine_cfg = c.get("engine", c)
     if engine_cfg.get("hand", "default") != "default":
         raise SystemExit(f"{args.run}: evaluated with hand {engine_cfg['hand']!r}; this tool poses the default hand")
-    cfg = EvalConfig(objects=tuple(c["objects"]), grasps_per_object=c["grasps_per_object"], seed=c["seed"],
-                     engine=EngineConfig(num_points=engine_cfg["num_points"]), limit_objects=c["limit_objects"],
-                     progress=False)  # fmt: skip
-    objects = {o.name: o.mesh for o in resolve_objects(cfg)}
+    objects = objects_of_run(c)
     hand = default_hand()
     with np.load(args.run / "poses.npz", allow_pickle=False) as z:
         poses = {k: z[k] for k in z.files}

@@ -23,11 +23,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from c2g_core.evaluation import EvalConfig, resolve_objects
+from c2g_core.evaluation import objects_of_run
 from c2g_core.hand import default_hand
 from c2g_core.losses.grip import grip_loss
 from c2g_core.metrics.success import MAX_SD_CM, MAX_VOL_CM3
-from c2g_core.pipeline import EngineConfig
 from c2g_core.refine.ranking import GraspScores, rank_grasps
 
 
@@ -54,10 +53,7 @@ def main() -> None:
     engine_cfg = c.get("engine", c)  # results.json nests the engine settings since the evaluation package
     if engine_cfg.get("hand", "default") != "default":
         raise SystemExit(f"{args.run}: evaluated with hand {engine_cfg['hand']!r}; this tool poses the default hand")
-    cfg = EvalConfig(objects=tuple(c["objects"]), grasps_per_object=c["grasps_per_object"], seed=c["seed"],
-                     engine=EngineConfig(num_points=engine_cfg["num_points"]), limit_objects=c["limit_objects"],
-                     progress=False)  # fmt: skip
-    objects = {o.name: o.mesh for o in resolve_objects(cfg)}
+    objects = objects_of_run(c)
     records = {(g["row"], g["object"], g["index"]): g for g in res["grasps"]}
     hand = default_hand()
     rows, names = [str(r) for r in poses["row"]], [str(o) for o in poses["object"]]

@@ -10,6 +10,7 @@
 from c2g_core.evaluation.config import PAPER_ROWS as PAPER_ROWS
 from c2g_core.evaluation.config import EvalConfig as EvalConfig
 from c2g_core.evaluation.objects import EvalObject as EvalObject
+from c2g_core.evaluation.objects import objects_of_run as objects_of_run
 from c2g_core.evaluation.objects import resolve_objects as resolve_objects
 from c2g_core.evaluation.rows import Row as Row
 from c2g_core.evaluation.rows import RowContext as RowContext

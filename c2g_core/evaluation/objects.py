@@ -5,7 +5,9 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import logging
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -14,6 +16,7 @@ from c2g_core.evaluation.config import SPLITS, EvalConfig
 from c2g_core.geometry.objects import SUPPORTED_SUFFIXES, ObjectMesh, load_object, make_object_mesh
 from c2g_core.objects.catalog import read_catalog
 from c2g_core.objects.recipes import build_recipe_mesh
+from c2g_core.pipeline import EngineConfig
 
 log = logging.getLogger(__name__)
 
@@ -106,3 +109,13 @@ def resolve_objects(cfg: EvalConfig) -> list[EvalObject]:
     if len(set(names)) != len(names):
         raise ValueError(f"object names must be unique, got {names}")
     return out
+
+
+def objects_of_run(config: Mapping[str, Any]) -> dict[str, ObjectMesh]:
+    """The objects of a finished evaluation, by name, rebuilt from its ``results.json`` ``"config"``: the same
+    objects, seed, point count and object limit (the bundled catalog and grasp shards, not the paths it recorded)."""
+    engine = config.get("engine", config)  # results.json nests the engine settings since the evaluation package
+    cfg = EvalConfig(objects=tuple(config["objects"]), grasps_per_object=config["grasps_per_object"],
+                     seed=config["seed"], engine=EngineConfig(num_points=engine["num_points"]),
+                     limit_objects=config["limit_objects"], progress=False)  # fmt: skip
+    return {o.name: o.mesh for o in resolve_objects(cfg)}

@@ -18,6 +18,7 @@ from c2g_core.evaluation import (
     PAPER_ROWS,
     EvalConfig,
     Row,
+    objects_of_run,
     register_row,
     registered_rows,
     resolve_objects,
@@ -94,6 +95,17 @@ def setup(tmp_path_factory):
     cfg = EvalConfig(objects=(str(objects),), grasps_per_object=2, engine=engine, refine=RefineConfig(steps=3),
                      workers=1, progress=False, out=root / "run1", seed=5, robust_runs=2)  # fmt: skip
     return root, cfg, run_eval(cfg)
+
+
+def test_objects_of_run_rebuilds_the_evaluated_objects(setup) -> None:
+    _, cfg, _ = setup
+    rebuilt = objects_of_run(json.loads((cfg.out / "results.json").read_text())["config"])
+    evaluated = {o.name: o.mesh for o in resolve_objects(cfg)}
+    assert sorted(rebuilt) == sorted(evaluated) and len(rebuilt) == 2
+    for name, mesh in evaluated.items():  # same seed and point count: the same surface samples
+        assert rebuilt[name].points.shape == (256, 3)
+        np.testing.assert_array_equal(rebuilt[name].points, mesh.points)
+        np.testing.assert_array_equal(rebuilt[name].vertices, mesh.vertices)
 
 
 def test_outputs_and_schema(setup) -> None:
