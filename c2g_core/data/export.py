@@ -39,10 +39,14 @@ def object_points(mesh, object_id: str, num_points: int = 2048, seed: int = 0) -
 
 
 def pose_hands(hand: HandModel, cols: dict[str, np.ndarray], idx: np.ndarray) -> torch.Tensor:
-    """(K, V, 3) posed hands of rows ``idx`` of a column dict (object frame, metres)."""
+    """(K, V, 3) posed hands of rows ``idx`` of a column dict (object frame, metres).
+
+    Shards store the absolute 45-D articulation (``hands_mean`` included), so it is turned into the hand layer's own
+    pose parameters first (the identity for the default hand and any flat-mean hand)."""
     with torch.no_grad():
-        out = hand(torch.as_tensor(cols["global_orient"][idx]), torch.as_tensor(cols["hand_pose"][idx]),
-                   transl=torch.as_tensor(cols["transl"][idx]))  # fmt: skip
+        hand_pose = hand.hand_pose_from_full(torch.as_tensor(cols["hand_pose"][idx], dtype=torch.float32))
+        out = hand(torch.as_tensor(cols["global_orient"][idx], dtype=torch.float32), hand_pose,
+                   transl=torch.as_tensor(cols["transl"][idx], dtype=torch.float32))  # fmt: skip
     return out.vertices
 
 
