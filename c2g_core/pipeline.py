@@ -37,6 +37,7 @@ from c2g_core.networks.latent_prior import (
     sample_codes,
 )
 from c2g_core.refine import RefineConfig, RefineResult, refine_grasp
+from c2g_core.refine.ranking import RankChoice, RankConfig, rank_grasps, resolve_rank_by, score_grasps
 from c2g_core.structs import GraspResult, HandParams
 
 log = logging.getLogger(__name__)
@@ -131,10 +132,17 @@ class EngineConfig:
     outputs stay numpy either way; the simulation always runs on the CPU."""
 
 
-DEFAULT_CANDIDATES = 4
-"""Hands made per hand returned by default (``c2g generate``, ``GraspEngine.synthesize``): the ranked pipeline beat
-the paper's (M = 1) on val by a paired interval above zero (docs/results.md, "Ranked candidates by default"). The
-rule to revert: set this to 1, and every default is the paper's pipeline again; ``c2g eval``'s rows do not read it."""
+DEFAULT_CANDIDATES = 8
+"""Hands made per hand returned by default (``c2g generate``, ``GraspEngine.synthesize``), ranked by
+:data:`DEFAULT_RANK_BY`. Measured with the shipped weights, 8 grasps per object (docs/results.md, "Ranking in
+simulation"): test E-GSR 63 % against 21 % for the paper's pipeline (M = 1) and 44 % for 4 hands ranked by the
+proxy; on val, where the choice was made, 73 % against 24 %. The rule to revert: set this to 1 (and
+:data:`DEFAULT_RANK_BY` to "proxy"), and every default is the paper's pipeline again; ``c2g eval``'s rows do not read
+either."""
+
+DEFAULT_RANK_BY: RankChoice = "auto"
+"""How the default candidates are ranked: in simulation where pybullet is installed (``make install`` installs it),
+by the simulation-free proxy elsewhere (:func:`c2g_core.refine.ranking.resolve_rank_by`)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,13 +155,14 @@ class SamplingConfig:
     """Seed of the latent samples; the same seed gives the same grasps."""
     candidates: int = DEFAULT_CANDIDATES
     """Hands made per grasp returned (M): M·K hands are made and the K that rank best kept (penetration volume
-    under 5 cm³ first, then the grip loss; not in the paper). 1 is the paper's pipeline; the default is the best
-    pipeline measured (docs/results.md, "Ranked candidates by default")."""
-    rank_by: Literal["proxy", "simulation"] = "proxy"
-    """How the M·K hands are ranked: 'proxy' (no simulation) or 'simulation': under the volume bound, the hands that
-    hold in more of 2 perturbed pybullet runs first (c2g_core.refine.ranking.RANK_PERTURB; disjoint from the
-    evaluation's runs), then the grip loss. It costs about 0.17 s per hand made on a 2-core CPU (`c2g bench --items
-    ranking`) and raised the shipped weights' E-GSR from 50 to 65 % on val, 44 to 56 % on test (docs/results.md)."""
+    under 5 cm³ first, then `rank_by`; not in the paper). 1 is the paper's pipeline; the default is the best
+    pipeline measured (docs/results.md, "Ranking in simulation")."""
+    rank_by: RankChoice = DEFAULT_RANK_BY
+    """How the M·K hands are ranked: 'simulation': under the volume bound, the hands that hold in more of 2
+    perturbed pybullet runs first (c2g_core.refine.ranking.RANK_PERTURB; disjoint from the evaluation's runs), then
+    the grip loss; 'proxy': the grip loss alone (no simulation; test E-GSR 44 against 56 % at M = 4); 'auto'
+    (default): 'simulation' where pybullet is installed, else 'proxy' with a warning. The simulation costs about
+    0.17 s per hand made on a 2-core CPU (`c2g bench --items ranking`)."""
     prior: LatentPrior = "standard"
     """Where the latent codes come from: 'standard' z ~ N(0, I) (the paper) or 'training-codes' (the posterior of a
     random training map, from codes shipped beside the weights)."""
@@ -399,9 +408,10 @@ class GraspEngine:
         the keywords, when given, replace its fields (``k`` is ``num_grasps``; ``mode`` and ``steps`` those of
         ``cfg.refine``). With ``candidates`` = M > 1 (default :data:`DEFAULT_CANDIDATES`), M·k hands are made and the
         best k kept, best first, ranked by :func:`c2g_core.refine.ranking.rank_grasps` (penetration volume under
-        5 cm³, then the grip loss; with ``cfg.rank_by = "simulation"`` the hold rate in 2 pybullet runs before the
-        grip loss). M = 1 is the paper's pipeline. ``on_step(step, params,
-        terms)`` is called after every refinement step (e.g. for a progress bar).
+        5 cm³, then the hold rate in 2 pybullet runs where ``cfg.rank_by`` resolves to "simulation", the default
+        where pybullet is installed, then the grip loss; ``GraspResult.ranked_by`` says which). M = 1 is the
+        paper's pipeline. ``on_step(step, params, terms)`` is called after every refinement step (e.g. for a
+        progress bar).
         """
         cfg = cfg if cfg is not None else SamplingConfig()
         changes = {n: v for n, v in (("num_grasps", k), ("seed", seed), ("candidates", candidates)) if v is not None}
@@ -425,11 +435,11 @@ class GraspEngine:
         verts = self.hand_vertices(res.params)
         p = res.params.to_numpy()
         blocks, diverged = res.active_blocks.numpy(), res.diverged.numpy()
+        ranked_by = None
         if candidates > 1:
-            from c2g_core.refine.ranking import RankConfig, rank_grasps, score_grasps  # noqa: PLC0415 - the metrics
-
             t = time.perf_counter()
-            keep = rank_grasps(score_grasps(self.hand, obj, verts, RankConfig(by=cfg.rank_by)))[:k]
+            ranked_by = resolve_rank_by(cfg.rank_by)
+            keep = rank_grasps(score_grasps(self.hand, obj, verts, RankConfig(by=ranked_by)))[:k]
             verts, z, contact, blocks, diverged = verts[keep], z[keep], contact[keep], blocks[keep], diverged[keep]
             p = {name: v[keep] for name, v in p.items()}
             timings["rank_s"] = time.perf_counter() - t
@@ -437,7 +447,7 @@ class GraspEngine:
             hand_verts=verts.astype(np.float32), hand_faces=self.hand.faces.numpy().astype(np.int64),
             global_orient=p["global_orient"], hand_pose=p["hand_pose"], transl=p["transl"],
             contact=contact.astype(np.float32), points=np.asarray(obj.points, dtype=np.float32), latents=z,
-            refined_blocks=blocks, diverged=diverged, timings_s=timings,
+            refined_blocks=blocks, diverged=diverged, timings_s=timings, ranked_by=ranked_by,
         )  # fmt: skip
         assert result.hand_verts.shape == (k, self.hand.num_verts, 3)
         assert result.contact.shape == (k, len(obj.points))

@@ -79,6 +79,7 @@ class GraspResult:
     refined_blocks: np.ndarray | None = None  # (K, 7) bool, the blocks the refinement optimised
     diverged: np.ndarray | None = None  # (K,) bool
     timings_s: dict[str, float] = dataclasses.field(default_factory=dict)
+    ranked_by: str | None = None  # "simulation" or "proxy" when more hands were made than kept and ranked, else None
 
     def __len__(self) -> int:
         return int(self.hand_verts.shape[0])

@@ -1,4 +1,4 @@
-"""Ranking made grasps without the simulation (not in the paper).
+"""Ranking made grasps, by a simulation-free proxy or in a few simulations (not in the paper).
 
 A grasp passes the evaluation when its penetration volume is under 5 cm³ and the object stays put in the
 simulation. Neither the volume alone nor the grip loss alone (``c2g_core.losses.grip``) predicts that well: hands
@@ -8,7 +8,7 @@ volume bound first and the grip loss second, the best of several refined hands h
 8 unranked ones). :meth:`c2g_core.pipeline.GraspEngine.synthesize` uses it when asked for more candidates than
 grasps.
 
-Asked to (``RankConfig.by = "simulation"``), the ranking also simulates each hand under gravity a few times
+With ``RankConfig.by = "simulation"`` (what users get by default where pybullet is installed), the ranking also simulates each hand under gravity a few times
 (:data:`RANK_PERTURB`: 2 perturbed pybullet runs, one with the hand's collision mesh cropped to the object and one
 with the whole hand, start poses drawn from a seed of their own) and prefers the hands that hold in more of them.
 Those runs are disjoint from the evaluation's canonical run and from its robust test (seed 0), so a grasp kept for
@@ -18,6 +18,9 @@ holding in them is not judged by the same noise it was chosen on.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import importlib.util
+import logging
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -35,6 +38,33 @@ from c2g_core.metrics.success import MAX_VOL_CM3
 RankBy = Literal["proxy", "simulation"]
 """``proxy``: the volume bound, then the grip loss (no simulation); ``simulation``: the volume bound, then the hold
 rate in the runs of :data:`RANK_PERTURB`, then the grip loss."""
+
+RankChoice = Literal["auto", "proxy", "simulation"]
+"""A user's choice of :data:`RankBy`: ``auto`` is ``simulation`` where pybullet (the ``sim`` extra) is installed and
+``proxy`` elsewhere."""
+
+log = logging.getLogger(__name__)
+
+
+def simulation_available() -> bool:
+    """Whether pybullet, which a ``simulation`` ranking needs, can be imported (without importing it)."""
+    return importlib.util.find_spec("pybullet") is not None
+
+
+@functools.cache
+def _warn_no_simulation() -> None:
+    log.warning("pybullet is not installed, so the candidates are ranked without simulation (hands that hold less "
+                "often): pip install -e '.[sim]' (or pybullet==3.2.7)")
+
+
+def resolve_rank_by(choice: RankChoice) -> RankBy:
+    """The ranking a :data:`RankChoice` stands for here (``auto`` warns once when it has to fall back to ``proxy``)."""
+    if choice != "auto":
+        return choice
+    if simulation_available():
+        return "simulation"
+    _warn_no_simulation()
+    return "proxy"
 
 RANK_PERTURB = PerturbConfig(runs=2, seed=1000, vhacd_variants=(VhacdConfig(),), early_stop_runs=0)
 """The simulations a ``simulation`` ranking runs per hand: the peer decomposition (the canonical run's, so no second

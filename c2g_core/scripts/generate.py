@@ -177,6 +177,7 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
     summary = {
         "object": obj.name, "source_path": obj.source_path, "units": cfg.units or "m",
         "num_grasps": sampling.num_grasps, "seed": sampling.seed, "candidates": sampling.candidates,
+        "ranked_by": result.ranked_by,
         "refine": refine.mode, "steps": refine.steps, "hand": hand.name,
         "timings_s": {"load_s": t_load, **result.timings_s, "total_s": time.perf_counter() - t0},
         **rates,

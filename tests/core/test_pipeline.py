@@ -69,8 +69,11 @@ def test_candidates_keep_the_best_ranked_hands(engine: GraspEngine, mug) -> None
     """M·k hands are made from the same latents as k = M·k; the k kept are the best of them by the ranking."""
     from c2g_core.refine.ranking import rank_grasps, score_grasps
 
+    from c2g_core.pipeline import SamplingConfig
+
     every = engine.synthesize(mug, k=6, seed=3, mode="pap", steps=3, candidates=1)
-    kept = engine.synthesize(mug, k=2, seed=3, mode="pap", steps=3, candidates=3)
+    kept = engine.synthesize(mug, SamplingConfig(rank_by="proxy"), k=2, seed=3, mode="pap", steps=3, candidates=3)
+    assert kept.ranked_by == "proxy" and every.ranked_by is None
     order = rank_grasps(score_grasps(engine.hand, mug, every.hand_verts))
     np.testing.assert_allclose(kept.hand_verts, every.hand_verts[order[:2]], atol=1e-5)
     np.testing.assert_array_equal(kept.latents, every.latents[order[:2]])
@@ -91,19 +94,38 @@ def test_candidates_ranked_in_simulation_keep_the_hands_that_hold(engine: GraspE
     scores = score_grasps(engine.hand, mug, every.hand_verts, RankConfig(by="simulation"))
     order = rank_grasps(scores)
     np.testing.assert_allclose(kept.hand_verts, every.hand_verts[order[:2]], atol=1e-5)
+    assert kept.ranked_by == "simulation"
     assert scores.hold_rate is not None and scores.hold_rate[order[0]] == scores.hold_rate.max()
 
 
 
-def test_the_default_pipeline_is_the_ranked_one_and_one_candidate_the_papers(engine: GraspEngine, mug) -> None:
+def test_the_default_pipeline_is_ranked_in_simulation_and_one_candidate_the_papers(engine: GraspEngine, mug) -> None:
     from c2g_core.pipeline import DEFAULT_CANDIDATES, SamplingConfig
 
     assert DEFAULT_CANDIDATES > 1 and SamplingConfig().candidates == DEFAULT_CANDIDATES
     default = engine.synthesize(mug, k=2, seed=5, mode="pap", steps=2)
-    ranked = engine.synthesize(mug, k=2, seed=5, mode="pap", steps=2, candidates=DEFAULT_CANDIDATES)
+    ranked = engine.synthesize(mug, SamplingConfig(rank_by="simulation"), k=2, seed=5, mode="pap", steps=2,
+                               candidates=DEFAULT_CANDIDATES)  # fmt: skip
     paper = engine.synthesize(mug, k=2, seed=5, mode="pap", steps=2, candidates=1)
     np.testing.assert_array_equal(default.hand_verts, ranked.hand_verts)
+    assert default.ranked_by == "simulation" and paper.ranked_by is None  # pybullet is installed with the dev extras
     assert "rank_s" in default.timings_s and "rank_s" not in paper.timings_s
+
+
+def test_without_pybullet_the_default_ranks_by_the_proxy_and_says_so(engine: GraspEngine, mug, monkeypatch,
+                                                                      caplog) -> None:  # fmt: skip
+    import c2g_core.refine.ranking as ranking
+    from c2g_core.pipeline import SamplingConfig
+
+    monkeypatch.setattr(ranking, "simulation_available", lambda: False)
+    ranking._warn_no_simulation.cache_clear()
+    with caplog.at_level("WARNING", logger="c2g_core.refine.ranking"):
+        default = engine.synthesize(mug, k=2, seed=5, mode="pap", steps=2, candidates=3)
+    assert default.ranked_by == "proxy"
+    assert any("pybullet is not installed" in r.getMessage() and "[sim]" in r.getMessage() for r in caplog.records)
+    proxy = engine.synthesize(mug, SamplingConfig(rank_by="proxy"), k=2, seed=5, mode="pap", steps=2, candidates=3)
+    np.testing.assert_array_equal(default.hand_verts, proxy.hand_verts)
+    assert ranking.resolve_rank_by("simulation") == "simulation"  # an explicit choice is never changed
 
 
 def test_refine_config_steps_and_mode_are_not_overridden(engine: GraspEngine, mug) -> None:

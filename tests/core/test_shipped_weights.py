@@ -31,11 +31,13 @@ def test_all_three_files_ship_within_the_size_budget() -> None:
 def test_shipped_pipeline_runs_on_the_mug(engine) -> None:
     assert engine.param2mesh is not None
     obj = load_object("mug")
-    res = engine.synthesize(obj, k=2, seed=0, mode="pap", steps=2)
-    assert res.hand_verts.shape == (2, engine.hand.num_verts, 3) and np.isfinite(res.hand_verts).all()
-    assert ((res.contact >= 0) & (res.contact <= 1)).all() and res.contact.max() > 0.5  # a real contact region
-    # the hands are near the object: the closest hand vertex of each is within 2 cm of the surface samples
-    d = np.linalg.norm(res.hand_verts[:, :, None] - obj.points[None, None, ::8], axis=-1).min(axis=(1, 2))
-    assert (d < 0.02).all(), d
+    paper = engine.synthesize(obj, k=2, seed=0, mode="pap", steps=2, candidates=1)  # the networks' own hands
+    assert ((paper.contact >= 0) & (paper.contact <= 1)).all() and paper.contact.max() > 0.5  # a real contact region
+    res = engine.synthesize(obj, k=2, seed=0, mode="pap", steps=2)  # the default: ranked candidates
+    for r in (paper, res):
+        assert r.hand_verts.shape == (2, engine.hand.num_verts, 3) and np.isfinite(r.hand_verts).all()
+        # the hands are near the object: the closest hand vertex of each is within 2 cm of the surface samples
+        d = np.linalg.norm(r.hand_verts[:, :, None] - obj.points[None, None, ::8], axis=-1).min(axis=(1, 2))
+        assert (d < 0.02).all(), d
     p2m = engine.predict_param2mesh(obj, 2, seed=0)
     assert np.isfinite(p2m.vertices).all()

@@ -202,7 +202,7 @@ def test_ranked_row_keeps_the_best_of_the_candidates(setup, tmp_path) -> None:
     assert "| Ours, ranked | c2g, this run |" in (ranked.out / "table.md").read_text()
     engine = load_engine(cfg.engine)
     mug = next(o for o in resolve_objects(cfg) if o.name == "mug")
-    sampling = SamplingConfig(num_grasps=2, seed=object_seed(cfg.seed, "mug"), candidates=3,
+    sampling = SamplingConfig(num_grasps=2, seed=object_seed(cfg.seed, "mug"), candidates=3, rank_by="proxy",
                               refine=dataclasses.replace(cfg.refine, mode="pap"))  # fmt: skip
     want = engine.synthesize(mug.mesh, sampling)
     poses = np.load(ranked.out / "poses.npz")

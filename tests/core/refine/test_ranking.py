@@ -59,6 +59,6 @@ def test_a_simulation_ranking_prefers_the_hand_that_holds_and_draws_its_own_runs
     assert s.vol_cm3[0] == 0.0 and s.vol_cm3[1] < 5.0 and s.hold_rate is not None
     assert s.hold_rate.tolist() == [0.0, 1.0]
     assert rank_grasps(s).tolist() == [1, 0]
-    assert score_grasps(hand, obj, verts).hold_rate is None  # the default ranking never simulates
+    assert score_grasps(hand, obj, verts).hold_rate is None  # RankConfig's default never simulates
     # the ranking's runs are not the evaluation's: another seed, and only the canonical decomposition
     assert RANK_PERTURB.seed != PerturbConfig().seed and len(RANK_PERTURB.vhacd_variants) == 1
