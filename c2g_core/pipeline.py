@@ -439,6 +439,9 @@ class GraspEngine:
         if candidates > 1:
             t = time.perf_counter()
             ranked_by = resolve_rank_by(cfg.rank_by)
+            if ranked_by == "simulation":  # several seconds after the refinement's progress bar: say what runs
+                log.info("ranking %d hands, those under 5 cm³ of penetration in %d pybullet runs each, to keep the "
+                         "%d that hold best", len(verts), RankConfig().perturb.runs, k)  # fmt: skip
             keep = rank_grasps(score_grasps(self.hand, obj, verts, RankConfig(by=ranked_by)))[:k]
             verts, z, contact, blocks, diverged = verts[keep], z[keep], contact[keep], blocks[keep], diverged[keep]
             p = {name: v[keep] for name, v in p.items()}

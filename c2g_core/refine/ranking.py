@@ -8,9 +8,10 @@ volume bound first and the grip loss second, the best of several refined hands h
 8 unranked ones). :meth:`c2g_core.pipeline.GraspEngine.synthesize` uses it when asked for more candidates than
 grasps.
 
-With ``RankConfig.by = "simulation"`` (what users get by default where pybullet is installed), the ranking also simulates each hand under gravity a few times
-(:data:`RANK_PERTURB`: 2 perturbed pybullet runs, one with the hand's collision mesh cropped to the object and one
-with the whole hand, start poses drawn from a seed of their own) and prefers the hands that hold in more of them.
+With ``RankConfig.by = "simulation"`` (what users get by default where pybullet is installed), the ranking also
+simulates each hand under gravity a few times (:data:`RANK_PERTURB`: 2 perturbed pybullet runs, one with the hand's
+collision mesh cropped to the object and one with the whole hand, start poses drawn from a seed of their own) and
+prefers the hands that hold in more of them.
 Those runs are disjoint from the evaluation's canonical run and from its robust test (seed 0), so a grasp kept for
 holding in them is not judged by the same noise it was chosen on.
 """

@@ -67,9 +67,8 @@ def test_synthesize_matches_the_npz_layout(engine: GraspEngine, mug) -> None:
 
 def test_candidates_keep_the_best_ranked_hands(engine: GraspEngine, mug) -> None:
     """M·k hands are made from the same latents as k = M·k; the k kept are the best of them by the ranking."""
-    from c2g_core.refine.ranking import rank_grasps, score_grasps
-
     from c2g_core.pipeline import SamplingConfig
+    from c2g_core.refine.ranking import rank_grasps, score_grasps
 
     every = engine.synthesize(mug, k=6, seed=3, mode="pap", steps=3, candidates=1)
     kept = engine.synthesize(mug, SamplingConfig(rank_by="proxy"), k=2, seed=3, mode="pap", steps=3, candidates=3)
