@@ -158,9 +158,9 @@ class SamplingConfig:
     under 5 cm³ first, then `rank_by`; not in the paper). 1 is the paper's pipeline; the default is the best
     pipeline measured (docs/results.md, "Ranking in simulation")."""
     rank_by: RankChoice = DEFAULT_RANK_BY
-    """How the M·K hands are ranked: 'simulation': under the volume bound, the hands that hold in more of 2
+    """How the M·K hands are ranked after the volume bound: 'simulation': the hands that hold in more of 2
     perturbed pybullet runs first (c2g_core.refine.ranking.RANK_PERTURB; disjoint from the evaluation's runs), then
-    the grip loss; 'proxy': the grip loss alone (no simulation; test E-GSR 44 against 56 % at M = 4); 'auto'
+    the grip loss; 'proxy': the grip loss only (no simulation; test E-GSR 44 against 56 % at M = 4); 'auto'
     (default): 'simulation' where pybullet is installed, else 'proxy' with a warning. The simulation costs about
     0.17 s per hand made on a 2-core CPU (`c2g bench --items ranking`)."""
     prior: LatentPrior = "standard"
