@@ -162,7 +162,7 @@ class SamplingConfig:
     perturbed pybullet runs first (c2g_core.refine.ranking.RANK_PERTURB; disjoint from the evaluation's runs), then
     the grip loss; 'proxy': the grip loss only (no simulation; test E-GSR 44 against 56 % at M = 4); 'auto'
     (default): 'simulation' where pybullet is installed, else 'proxy' with a warning. The simulation costs about
-    0.17 s per hand made on a 2-core CPU (`c2g bench --items ranking`)."""
+    0.13-0.17 s per hand made on a 2-core CPU (`c2g bench --items ranking`)."""
     prior: LatentPrior = "standard"
     """Where the latent codes come from: 'standard' z ~ N(0, I) (the paper) or 'training-codes' (the posterior of a
     random training map, from codes shipped beside the weights)."""
