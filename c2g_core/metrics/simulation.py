@@ -205,6 +205,10 @@ def _session_tmp_dir() -> Path:
     return Path(_session_tmp_dir_handle().name)
 
 
+MIN_THICKNESS_M = 1e-5
+"""An object whose vertices lie within this RMS distance of a plane (a sheet, a triangle) is not decomposed."""
+
+
 def _vhacd_file(vertices: np.ndarray, faces: np.ndarray, centre: np.ndarray, cfg: SimConfig) -> str:
     """Decompose the centred object with V-HACD, using the on-disk cache; return the OBJ path."""
     vc = cfg.vhacd
@@ -259,6 +263,11 @@ def prepare_object(obj: MeshLike | PreparedObject, cfg: SimConfig = SimConfig())
         return obj
     vertices, faces = mesh_arrays(obj)
     centre = vertices.mean(axis=0)
+    # V-HACD voxelises the volume; on a flat or collinear mesh it never returns, so refuse one here
+    thickness = float(np.linalg.svd(vertices - centre, compute_uv=False)[-1]) / np.sqrt(len(vertices))
+    if len(vertices) < 4 or thickness < MIN_THICKNESS_M:
+        raise ValueError(f"the object encloses no volume (its thinnest extent is {1e3 * thickness:.3g} mm): V-HACD "
+                         "cannot decompose it, so it cannot be simulated")  # fmt: skip
     path = _vhacd_file(vertices, faces, centre, cfg)
     return PreparedObject(vhacd_path=path, centre=tuple(float(c) for c in centre), vertices=vertices, faces=faces)
 

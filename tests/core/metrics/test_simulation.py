@@ -94,3 +94,17 @@ def test_batched_matches_single_and_workers(cfg):
     np.testing.assert_allclose(batched, single, atol=1e-9)
     parallel = simulation_displacements((OBJ_V, OBJ_F), hands, tray_f, cfg, workers=2)
     np.testing.assert_allclose(parallel, single, atol=1e-9)
+
+
+def test_an_object_without_volume_is_refused_before_vhacd(cfg, caplog):
+    """V-HACD never returns on a flat mesh: a triangle is refused at once, and a simulation of it reports failure."""
+    tri_v = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.05]])
+    tri_f = np.array([[0, 1, 2]])
+    with pytest.raises(ValueError, match="encloses no volume"):
+        prepare_object((tri_v, tri_f), cfg)
+    with pytest.raises(ValueError, match="encloses no volume"):  # four coplanar vertices are flat too
+        prepare_object((np.array([[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0], [0.1, 0.1, 0]], float), tri_f), cfg)
+    tray_v, tray_f = _tray()
+    with caplog.at_level("WARNING"):
+        assert simulation_displacement(tri_v, tri_f, tray_v, tray_f, cfg) == cfg.failure_cm
+    assert prepare_object((OBJ_V, OBJ_F), cfg).vhacd_path  # a real volume still decomposes
