@@ -158,11 +158,11 @@ class SamplingConfig:
     under 5 cm³ first, then `rank_by`; not in the paper). 1 is the paper's pipeline; the default is the best
     pipeline measured (docs/results.md, "Ranking in simulation")."""
     rank_by: RankChoice = DEFAULT_RANK_BY
-    """How the M·K hands are ranked after the volume bound: 'simulation': the hands that hold in more of 2
-    perturbed pybullet runs first (c2g_core.refine.ranking.RANK_PERTURB; disjoint from the evaluation's runs), then
-    the grip loss; 'proxy': the grip loss only (no simulation; test E-GSR 44 against 56 % at M = 4); 'auto'
-    (default): 'simulation' where pybullet is installed, else 'proxy' with a warning. The simulation costs about
-    0.13-0.17 s per hand made on a 2-core CPU (`c2g bench --items ranking`)."""
+    """How the M·K hands are ranked after the volume bound: 'simulation' puts first the hands that hold in more
+    of 2 perturbed pybullet runs (c2g_core.refine.ranking.RANK_PERTURB; disjoint from the evaluation's runs), then
+    the grip loss; 'proxy' uses the grip loss only (no simulation; test E-GSR 44 against 56 % at M = 4); 'auto',
+    the default, is 'simulation' where pybullet is installed, else 'proxy' with a warning. The simulation costs
+    about 0.13 to 0.17 s per hand made on a 2-core CPU (`c2g bench --items ranking`)."""
     prior: LatentPrior = "standard"
     """Where the latent codes come from: 'standard' z ~ N(0, I) (the paper) or 'training-codes' (the posterior of a
     random training map, from codes shipped beside the weights)."""
