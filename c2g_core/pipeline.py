@@ -439,10 +439,11 @@ class GraspEngine:
         if candidates > 1:
             t = time.perf_counter()
             ranked_by = resolve_rank_by(cfg.rank_by)
+            rank_cfg = RankConfig(by=ranked_by)
             if ranked_by == "simulation":  # several seconds after the refinement's progress bar: say what runs
                 log.info("ranking %d hands, those under 5 cm³ of penetration in %d pybullet runs each, to keep the "
-                         "%d that hold best", len(verts), RankConfig().perturb.runs, k)  # fmt: skip
-            keep = rank_grasps(score_grasps(self.hand, obj, verts, RankConfig(by=ranked_by)))[:k]
+                         "%d that hold best", len(verts), rank_cfg.perturb.runs, k)  # fmt: skip
+            keep = rank_grasps(score_grasps(self.hand, obj, verts, rank_cfg))[:k]
             verts, z, contact, blocks, diverged = verts[keep], z[keep], contact[keep], blocks[keep], diverged[keep]
             p = {name: v[keep] for name, v in p.items()}
             timings["rank_s"] = time.perf_counter() - t

@@ -67,6 +67,7 @@ def resolve_rank_by(choice: RankChoice) -> RankBy:
     _warn_no_simulation()
     return "proxy"
 
+
 RANK_PERTURB = PerturbConfig(runs=2, seed=1000, vhacd_variants=(VhacdConfig(),), early_stop_runs=0)
 """The simulations a ``simulation`` ranking runs per hand: the peer decomposition (the canonical run's, so no second
 V-HACD per object), the cropped and the whole hand mesh, start poses and solver iterations of seed 1000 (the
