@@ -37,7 +37,14 @@ from c2g_core.networks.latent_prior import (
     sample_codes,
 )
 from c2g_core.refine import RefineConfig, RefineResult, refine_grasp
-from c2g_core.refine.ranking import RankChoice, RankConfig, rank_grasps, resolve_rank_by, score_grasps
+from c2g_core.refine.ranking import (
+    RANK_PERTURB,
+    RankChoice,
+    RankConfig,
+    rank_grasps,
+    resolve_rank_by,
+    score_grasps,
+)
 from c2g_core.structs import GraspResult, HandParams
 
 log = logging.getLogger(__name__)
@@ -144,6 +151,9 @@ DEFAULT_RANK_BY: RankChoice = "auto"
 """How the default candidates are ranked: in simulation where pybullet is installed (``make install`` installs it),
 by the simulation-free proxy elsewhere (:func:`c2g_core.refine.ranking.resolve_rank_by`)."""
 
+DEFAULT_RANK_RUNS = RANK_PERTURB.runs
+"""Perturbed pybullet runs per candidate of a ``simulation`` ranking by default (:data:`RANK_PERTURB`)."""
+
 
 @dataclasses.dataclass(frozen=True)
 class SamplingConfig:
@@ -163,6 +173,9 @@ class SamplingConfig:
     the grip loss; 'proxy' uses the grip loss only (no simulation; test E-GSR 44 against 56 % at M = 4); 'auto',
     the default, is 'simulation' where pybullet is installed, else 'proxy' with a warning. The simulation costs
     about 0.13 to 0.17 s per hand made on a 2-core CPU (`c2g bench --items ranking`)."""
+    rank_runs: int = DEFAULT_RANK_RUNS
+    """Perturbed pybullet runs per hand of a 'simulation' ranking (the first runs of seed 1000: more runs tell the
+    hands that hold apart more finely, at about 0.07 s per run and hand)."""
     prior: LatentPrior = "standard"
     """Where the latent codes come from: 'standard' z ~ N(0, I) (the paper) or 'training-codes' (the posterior of a
     random training map, from codes shipped beside the weights)."""
@@ -408,10 +421,10 @@ class GraspEngine:
         the keywords, when given, replace its fields (``k`` is ``num_grasps``; ``mode`` and ``steps`` those of
         ``cfg.refine``). With ``candidates`` = M > 1 (default :data:`DEFAULT_CANDIDATES`), M·k hands are made and the
         best k kept, best first, ranked by :func:`c2g_core.refine.ranking.rank_grasps` (penetration volume under
-        5 cm³, then the hold rate in 2 pybullet runs where ``cfg.rank_by`` resolves to "simulation", the default
-        where pybullet is installed, then the grip loss; ``GraspResult.ranked_by`` says which). M = 1 is the
-        paper's pipeline. ``on_step(step, params, terms)`` is called after every refinement step (e.g. for a
-        progress bar).
+        5 cm³, then the hold rate in ``cfg.rank_runs`` pybullet runs where ``cfg.rank_by`` resolves to
+        "simulation", the default where pybullet is installed, then the grip loss; ``GraspResult.ranked_by`` says
+        which). M = 1 is the paper's pipeline. ``on_step(step, params, terms)`` is called after every refinement
+        step (e.g. for a progress bar).
         """
         cfg = cfg if cfg is not None else SamplingConfig()
         changes = {n: v for n, v in (("num_grasps", k), ("seed", seed), ("candidates", candidates)) if v is not None}
@@ -421,6 +434,8 @@ class GraspEngine:
             raise ValueError(f"num_grasps must be >= 1, got {k}")
         if candidates < 1:
             raise ValueError(f"candidates must be >= 1, got {candidates}")
+        if cfg.rank_runs < 1:
+            raise ValueError(f"rank_runs must be >= 1, got {cfg.rank_runs}")
         timings: dict[str, float] = {}
         t = time.perf_counter()
         z = self.sample_latents(k * candidates, seed, cfg.prior)
@@ -439,7 +454,7 @@ class GraspEngine:
         if candidates > 1:
             t = time.perf_counter()
             ranked_by = resolve_rank_by(cfg.rank_by)
-            rank_cfg = RankConfig(by=ranked_by)
+            rank_cfg = RankConfig(by=ranked_by, perturb=dataclasses.replace(RANK_PERTURB, runs=cfg.rank_runs))
             if ranked_by == "simulation":  # several seconds after the refinement's progress bar: say what runs
                 log.info("ranking %d hands, those under 5 cm³ of penetration in %d pybullet runs each, to keep the "
                          "%d that hold best", len(verts), rank_cfg.perturb.runs, k)  # fmt: skip

@@ -53,6 +53,9 @@ class EvalConfig:
     simulation`)."""
     candidates: int = 4
     """Hands made per kept hand in the pap-ranked and pap-sim-ranked rows."""
+    rank_runs: int = 2
+    """Perturbed pybullet runs per hand in the pap-sim-ranked row's ranking (seed 1000, disjoint from the
+    evaluation's runs)."""
     prior: LatentPrior = "standard"
     """Where every row's latent codes come from: 'standard' z ~ N(0, I) (the paper) or 'training-codes' (the
     posterior of a random training map)."""

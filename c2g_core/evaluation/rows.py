@@ -113,7 +113,7 @@ class Row:
     name: str
     """Display name in tables and results.json (the paper's where it has the row)."""
     doc: str
-    """What the row is, in one sentence."""
+    """What the row is, in one sentence (``{candidates}`` and ``{rank_runs}`` stand for the run's settings)."""
     make: Callable[[RowContext], HandParams | None]
     """The row's hands for one object, or None where the row does not apply to it."""
     table_order: float
@@ -182,7 +182,7 @@ def _param2mesh(ctx: RowContext) -> HandParams | None:
 def _pap_ranked(ctx: RowContext, rank_by: Literal["proxy", "simulation"] = "proxy") -> HandParams:
     refine = dataclasses.replace(ctx.cfg.refine, mode="pap")
     cfg = SamplingConfig(num_grasps=ctx.k, seed=ctx.seed, candidates=ctx.cfg.candidates, prior=ctx.cfg.prior,
-                         refine=refine, rank_by=rank_by)  # fmt: skip
+                         refine=refine, rank_by=rank_by, rank_runs=ctx.cfg.rank_runs)  # fmt: skip
     res = ctx.engine.synthesize(ctx.obj.mesh, cfg)
     return HandParams.from_numpy(res.global_orient, res.hand_pose, res.transl)
 
@@ -200,11 +200,11 @@ def _pap_gt(ctx: RowContext) -> HandParams | None:
 # Registration order is generation order (the order of results.json); table_order is the paper's.
 register_row(Row("param2mesh", "Param2Mesh", "The end-to-end CVAE baseline over hand parameters (needs its weights).",
                  _param2mesh, 0))  # fmt: skip
-register_row(Row("pap-ranked", "Ours, ranked", "M·K PAP hands (M = --candidates), the best K kept by penetration "
+register_row(Row("pap-ranked", "Ours, ranked", "M·K PAP hands (M = {candidates}), the best K kept by penetration "
                  "volume under 5 cm³ and then the grip loss.", _pap_ranked, 3.5, in_paper=False))  # fmt: skip
-register_row(Row("pap-sim-ranked", "Ours, ranked in simulation", "M·K PAP hands (M = --candidates), the best K "
-                 "kept by penetration volume under 5 cm³, then the hold rate in 2 pybullet runs disjoint from the "
-                 "evaluation's, then the grip loss.", _pap_sim_ranked, 3.6, in_paper=False))  # fmt: skip
+register_row(Row("pap-sim-ranked", "Ours, ranked in simulation", "M·K PAP hands (M = {candidates}), the best K "
+                 "kept by penetration volume under 5 cm³, then the hold rate in {rank_runs} pybullet runs disjoint "
+                 "from the evaluation's, then the grip loss.", _pap_sim_ranked, 3.6, in_paper=False))  # fmt: skip
 register_row(Row("wo-pap", "Ours w/o PAP", "GraspNet's hands for the sampled contact maps C′, unrefined.",
                  lambda ctx: ctx.prediction.params, 1))  # fmt: skip
 register_row(Row("global", "Ours global opt", "The same hands refined over all parameters.",

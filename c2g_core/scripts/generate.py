@@ -70,7 +70,7 @@ OUTPUT_NAMES = ("grasps.npz", "object.obj", "scene.glb", "summary.json")
 def check_arguments(cfg: GenerateConfig) -> None:
     """Refuse values that cannot work before any slow work (one line each)."""
     s = cfg.sampling
-    checks = (("--num-grasps", s.num_grasps, 1), ("--candidates", s.candidates, 1),
+    checks = (("--num-grasps", s.num_grasps, 1), ("--candidates", s.candidates, 1), ("--rank-runs", s.rank_runs, 1),
               ("--refine.steps", s.refine.steps, 0), ("--num-points", cfg.engine.num_points, 1))  # fmt: skip
     for name, value, low in checks:
         if value < low:
@@ -177,7 +177,7 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
     summary = {
         "object": obj.name, "source_path": obj.source_path, "units": cfg.units or "m",
         "num_grasps": sampling.num_grasps, "seed": sampling.seed, "candidates": sampling.candidates,
-        "ranked_by": result.ranked_by,
+        "ranked_by": result.ranked_by, "rank_runs": sampling.rank_runs if result.ranked_by == "simulation" else None,
         "refine": refine.mode, "steps": refine.steps, "hand": hand.name,
         "timings_s": {"load_s": t_load, **result.timings_s, "total_s": time.perf_counter() - t0},
         **rates,

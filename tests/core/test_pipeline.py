@@ -97,6 +97,23 @@ def test_candidates_ranked_in_simulation_keep_the_hands_that_hold(engine: GraspE
     assert scores.hold_rate is not None and scores.hold_rate[order[0]] == scores.hold_rate.max()
 
 
+def test_rank_runs_sets_the_simulations_per_candidate(engine: GraspEngine, mug) -> None:
+    from c2g_core.pipeline import SamplingConfig
+    from c2g_core.refine.ranking import RANK_PERTURB, RankConfig, rank_grasps, score_grasps
+
+    refine = dataclasses.replace(SamplingConfig().refine, mode="pap", steps=3)
+    every = engine.synthesize(mug, SamplingConfig(num_grasps=6, seed=3, candidates=1, refine=refine))
+    kept = engine.synthesize(mug, SamplingConfig(num_grasps=2, seed=3, candidates=3, refine=refine,
+                                                 rank_by="simulation", rank_runs=3))  # fmt: skip
+    rank_cfg = RankConfig(by="simulation", perturb=dataclasses.replace(RANK_PERTURB, runs=3))
+    scores = score_grasps(engine.hand, mug, every.hand_verts, rank_cfg)
+    np.testing.assert_allclose(kept.hand_verts, every.hand_verts[rank_grasps(scores)[:2]], atol=1e-5)
+    assert scores.hold_rate is not None
+    np.testing.assert_allclose(scores.hold_rate * 3, np.round(scores.hold_rate * 3))  # shares of 3 runs
+    with pytest.raises(ValueError, match="rank_runs"):
+        engine.synthesize(mug, SamplingConfig(rank_runs=0), k=2, candidates=2)
+
+
 
 def test_the_default_pipeline_is_ranked_in_simulation_and_one_candidate_the_papers(engine: GraspEngine, mug) -> None:
     from c2g_core.pipeline import DEFAULT_CANDIDATES, SamplingConfig

@@ -199,7 +199,8 @@ def test_ranked_row_keeps_the_best_of_the_candidates(setup, tmp_path) -> None:
     ranked = dataclasses.replace(cfg, rows=("pap-ranked",), candidates=3, out=tmp_path / "ranked")
     res = run_eval(ranked)
     assert set(res["rows"]) == {"Ours, ranked"} and res["rows"]["Ours, ranked"]["num_grasps"] == 4
-    assert "| Ours, ranked | c2g, this run |" in (ranked.out / "table.md").read_text()
+    table = (ranked.out / "table.md").read_text()
+    assert "| Ours, ranked | c2g, this run |" in table and "M·K PAP hands (M = 3)" in table  # the run's M
     engine = load_engine(cfg.engine)
     mug = next(o for o in resolve_objects(cfg) if o.name == "mug")
     sampling = SamplingConfig(num_grasps=2, seed=object_seed(cfg.seed, "mug"), candidates=3, rank_by="proxy",

@@ -57,6 +57,7 @@ def test_c2g_viz_takes_units_and_refuses_the_same_file(mug_mm, tmp_path) -> None
     (["--num-grasps", "0"], ["--num-grasps must be at least 1, got 0"]),
     (["--num-grasps", "-1"], ["--num-grasps must be at least 1"]),
     (["--candidates", "0"], ["--candidates must be at least 1"]),
+    (["--rank-runs", "0"], ["--rank-runs must be at least 1, got 0"]),
     (["--refine.steps", "-5"], ["--refine.steps must be at least 0"]),
     (["--object", "nope.obj"], ["nope.obj"]),
     (["--hand", "nope.pkl"], ["nope.pkl", "does not exist"]),
