@@ -36,7 +36,7 @@ from c2g_core.networks.latent_prior import (
     load_training_codes,
     sample_codes,
 )
-from c2g_core.refine import RefineConfig, RefineResult, refine_grasp
+from c2g_core.refine import BLOCK_NAMES, RefineConfig, RefineResult, refine_grasp
 from c2g_core.refine.ranking import (
     RANK_PERTURB,
     RankChoice,
@@ -181,6 +181,20 @@ class SamplingConfig:
     random training map, from codes shipped beside the weights)."""
     refine: RefineConfig = RefineConfig()
     """Refinement of GraspNet's hands (mode pap, global or none; steps, learning rate, loss weights, selection)."""
+
+
+def grasp_records(result: GraspResult) -> list[dict]:
+    """What ``result`` says about each grasp beyond its arrays (summary.json's per-grasp fields): the refined
+    blocks, whether the refinement diverged, and the share of the ranking's simulations it held in."""
+    out: list[dict] = []
+    for k in range(len(result)):
+        rec: dict = {"diverged": bool(result.diverged[k]) if result.diverged is not None else False}
+        if result.refined_blocks is not None:
+            rec["refined_blocks"] = [n for n, m in zip(BLOCK_NAMES, result.refined_blocks[k]) if m]
+        if result.rank_hold_rate is not None:
+            rec["rank_hold_rate"] = float(result.rank_hold_rate[k])
+        out.append(rec)
+    return out
 
 
 def load_hand(spec: str) -> HandModel:
@@ -450,7 +464,7 @@ class GraspEngine:
         verts = self.hand_vertices(res.params)
         p = res.params.to_numpy()
         blocks, diverged = res.active_blocks.numpy(), res.diverged.numpy()
-        ranked_by = None
+        ranked_by, rank_hold = None, None
         if candidates > 1:
             t = time.perf_counter()
             ranked_by = resolve_rank_by(cfg.rank_by)
@@ -458,7 +472,9 @@ class GraspEngine:
             if ranked_by == "simulation":  # several seconds after the refinement's progress bar: say what runs
                 log.info("ranking %d hands, those under 5 cm³ of penetration in %d pybullet runs each, to keep the "
                          "%d that hold best", len(verts), rank_cfg.perturb.runs, k)  # fmt: skip
-            keep = rank_grasps(score_grasps(self.hand, obj, verts, rank_cfg))[:k]
+            scores = score_grasps(self.hand, obj, verts, rank_cfg)
+            keep = rank_grasps(scores)[:k]
+            rank_hold = None if scores.hold_rate is None else scores.hold_rate[keep]
             verts, z, contact, blocks, diverged = verts[keep], z[keep], contact[keep], blocks[keep], diverged[keep]
             p = {name: v[keep] for name, v in p.items()}
             timings["rank_s"] = time.perf_counter() - t
@@ -466,7 +482,7 @@ class GraspEngine:
             hand_verts=verts.astype(np.float32), hand_faces=self.hand.faces.numpy().astype(np.int64),
             global_orient=p["global_orient"], hand_pose=p["hand_pose"], transl=p["transl"],
             contact=contact.astype(np.float32), points=np.asarray(obj.points, dtype=np.float32), latents=z,
-            refined_blocks=blocks, diverged=diverged, timings_s=timings, ranked_by=ranked_by,
+            refined_blocks=blocks, diverged=diverged, timings_s=timings, ranked_by=ranked_by, rank_hold_rate=rank_hold,
         )  # fmt: skip
         assert result.hand_verts.shape == (k, self.hand.num_verts, 3)
         assert result.contact.shape == (k, len(obj.points))

@@ -39,9 +39,7 @@ class GraspActions:
         """Vertices, parameters and a description of the shown hand: the refined one at the current iteration when
         it is shown, else GraspNet's. Call under the lock."""
         view, t = self.refinement, self.iteration
-        if (self.results is not None and self.panel.gui_show_result is not None and self.panel.gui_show_result.value
-                and self.obj is self.results.obj):
-            assert self.panel.gui_result is not None
+        if self.results is not None and self.panel.gui_show_result.value and self.obj is self.results.obj:
             k = int(self.panel.gui_result.value)
             return self.results.hand_verts[k], {}, {"stage": "result", "grasp": k}
         if view is not None and bool(self.panel.gui_show_refined.value):
@@ -73,7 +71,7 @@ class GraspActions:
         finally:
             if note is not None:
                 note.remove()
-        which = {"graspnet": "GraspNet hand", "result": f"grasp {info.get('grasp')} of the folder",
+        which = {"graspnet": "GraspNet hand", "result": f"result grasp {info.get('grasp')}",
                  "refined": f"refined hand ({info.get('mode')}, iteration {info.get('iteration')})"}[info["stage"]]
         text = (f"**{which}**  \n{checks.describe(0)}  \n*Holds: Vol < 5 cm³ and SD < 2 cm (the paper's rule, one "
                 f"simulation); robustly when it also holds in at least {checks.min_hold_rate:.0%} of the "

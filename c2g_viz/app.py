@@ -11,7 +11,7 @@ import viser
 
 from c2g_core.geometry import ObjectMesh, list_bundled_objects
 from c2g_core.pipeline import GraspEngine
-from c2g_viz.panels import PanelDefaults
+from c2g_viz.panels import PanelDefaults, best_grasps_hint
 from c2g_viz.results import GeneratedGrasps
 from c2g_viz.session import ClientSession, SessionConfig
 
@@ -56,6 +56,8 @@ class ViewerApp:
             refine_steps=cfg.refine.steps,
             hand_in_object_weight=cfg.refine.w_hand_sdf,
             gif_frames=cfg.gif_frames,
+            best_grasps=cfg.best.num_grasps,
+            best_hint=best_grasps_hint(cfg.best),
         )
         self.sessions: dict[int, ClientSession] = {}
         self._cv = threading.Condition()

@@ -9,14 +9,16 @@ import viser
 import viser.uplot
 
 from c2g_core.hand.topology import PART_NAMES
+from c2g_core.pipeline import SamplingConfig
 from c2g_core.refine.selection import SELECTION_PRESETS
 from c2g_viz.colors import contact_colorbar_html, state_legend_html
 from c2g_viz.uploads import UPLOAD_TYPES, UPLOAD_UNITS
 
 MODES: dict[str, str] = {"PAP": "pap", "global": "global", "none": "none"}
+"""'Mode' dropdown label -> refinement mode of ``GraspEngine.refine``."""
 BEST_HYPOTHESIS = "GraspNet's pick"
 """'GraspNet hand' choice: the hypothesis GraspNet itself returns (lowest consistency + penetration)."""
-"""'Mode' dropdown label -> refinement mode of ``GraspEngine.refine``."""
+NO_RESULTS = "*Make best grasps runs c2g generate's default pipeline on this object.*"
 CHECK_HINT = "*Check grasp measures the shown hand (the refined one at this iteration when it is shown).*"
 _PART_STROKES = ("#7f7f7f", "#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd")
 _LOSS_STROKES = ("#111111", "#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2")
@@ -34,6 +36,8 @@ class PanelDefaults:
     hand_in_object_weight: float = 0.0
     selection_rule: str = "paper"
     gif_frames: int = 24
+    best_grasps: int = 8
+    best_hint: str = "The grasps c2g generate makes by default"
 
 
 @dataclasses.dataclass
@@ -77,11 +81,13 @@ class ControlPanel:
     gui_gif_frames: viser.GuiNumberHandle
     gui_export_gif: viser.GuiButtonHandle
     gui_export_grasp: viser.GuiButtonHandle
+    gui_best_count: viser.GuiNumberHandle
+    gui_make_best: viser.GuiButtonHandle
+    gui_result: viser.GuiSliderHandle
+    gui_show_result: viser.GuiCheckboxHandle
+    gui_result_info: viser.GuiMarkdownHandle
     gui_directions: tuple[viser.GuiSliderHandle, ...] = ()
     gui_hypothesis: viser.GuiDropdownHandle | None = None
-    gui_result: viser.GuiSliderHandle | None = None
-    gui_show_result: viser.GuiCheckboxHandle | None = None
-    gui_result_info: viser.GuiMarkdownHandle | None = None
 
     @property
     def mode(self) -> str:
@@ -109,17 +115,11 @@ def make_loss_plot(gui: viser.GuiApi, names: tuple[str, ...]) -> viser.GuiUplotH
 
 def make_control_panel(gui: viser.GuiApi, d: PanelDefaults, num_results: int = 0, num_directions: int = 0,
                        num_hypotheses: int = 1) -> ControlPanel:  # fmt: skip
-    """Build the folders "Object", "Contact latent", "Grasp", "Refinement", "Check" and "Export", and "Results"
-    first when a `c2g generate` folder was opened (``num_results`` grasps)."""
-    gui_result = gui_show_result = gui_result_info = None
+    """Build the folders "Object", "Contact latent", "Grasp", "Refinement", "Results", "Check" and "Export" ("Results"
+    first when a `c2g generate` folder was opened: ``num_results`` grasps)."""
     if num_results:
-        with gui.add_folder("Results"):
-            gui_result = gui.add_slider("Result grasp", min=0, max=max(1, num_results - 1), step=1, initial_value=0,
-                                        disabled=num_results == 1)  # fmt: skip
-            gui_show_result = gui.add_checkbox("Show result", initial_value=True,
-                                               hint="Draw the chosen grasp of the folder (green); Check grasp "
-                                                    "measures it while it is shown")  # fmt: skip
-            gui_result_info = gui.add_markdown("")
+        gui_best_count, gui_make_best, gui_result, gui_show_result, gui_result_info = _results_folder(
+            gui, d, num_results)  # fmt: skip
     with gui.add_folder("Object"):
         options = d.bundled_objects if d.object_name in d.bundled_objects else (d.object_name, *d.bundled_objects)
         gui_bundled = gui.add_dropdown("Bundled object", options=options, initial_value=d.object_name)
@@ -190,6 +190,8 @@ def make_control_panel(gui: viser.GuiApi, d: PanelDefaults, num_results: int = 0
         gui_loss_plot = make_loss_plot(gui, ("total",))
         gui_part_plot = _empty_plot(gui, "Penetrating vertices per part", PART_NAMES, _PART_STROKES,
                                     y_label="vertices")
+    if not num_results:
+        gui_best_count, gui_make_best, gui_result, gui_show_result, gui_result_info = _results_folder(gui, d, 0)
     with gui.add_folder("Check"):
         gui_check = gui.add_button("Check grasp", icon=viser.Icon.HAND_GRAB,
                                    hint="Penetration, contact and the paper's pybullet simulation of the shown hand")
@@ -200,3 +202,29 @@ def make_control_panel(gui: viser.GuiApi, d: PanelDefaults, num_results: int = 0
         gui_export_grasp = gui.add_button("Export grasp", icon=viser.Icon.DOWNLOAD,
                                           hint="hand.ply + scene.glb + grasp.npz (zip)")  # fmt: skip
     return ControlPanel(**{k: v for k, v in locals().items() if k.startswith("gui_")})
+
+
+def best_grasps_hint(sampling: SamplingConfig) -> str:
+    """The "Make best grasps" hint: what the pipeline of ``sampling`` does and what it costs."""
+    m = sampling.candidates
+    if m == 1:
+        return "The paper's pipeline, as c2g generate --candidates 1: one PAP hand per sampled contact map"
+    how = ("ranked in simulation where pybullet is installed " f"({sampling.rank_runs} runs per hand)"
+           if sampling.rank_by != "proxy" else "ranked by penetration and grip, without simulation")
+    return (f"c2g generate's pipeline: {m} PAP hands per grasp, {how}, the K best kept; about 4 s per grasp on a "
+            "2-core CPU")
+
+
+def _results_folder(gui: viser.GuiApi, d: PanelDefaults, num_results: int) -> tuple:
+    """The "Results" folder: "Make best grasps" (c2g generate's default pipeline) and the finished grasps, one at a
+    time."""
+    with gui.add_folder("Results"):
+        count = gui.add_number("Grasps", initial_value=d.best_grasps, min=1, max=32, step=1,
+                               hint="How many grasps Make best grasps returns (K)")  # fmt: skip
+        make = gui.add_button("Make best grasps", icon=viser.Icon.SPARKLES, hint=d.best_hint)
+        result = gui.add_slider("Result grasp", min=0, max=max(1, num_results - 1), step=1, initial_value=0,
+                                disabled=num_results <= 1)  # fmt: skip
+        show = gui.add_checkbox("Show result", initial_value=True,
+                                hint="Draw the chosen grasp (green); Check grasp measures it while it is shown")
+        info = gui.add_markdown("" if num_results else NO_RESULTS)
+    return count, make, result, show, info

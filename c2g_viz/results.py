@@ -1,8 +1,9 @@
-"""What `c2g generate` wrote into a folder, read for the explorer (``c2g-viz --grasps OUT_DIR``); no viser.
+"""Finished grasps for the explorer's "Results" folder; no viser.
 
-The folder holds ``object.obj`` and ``grasps.npz`` in the object file's frame, and ``summary.json`` with each
-grasp's metrics. The explorer centres the object (``ObjectMesh.T_file_obj``), so the hands are shifted into that
-frame here.
+Either what `c2g generate` wrote into a folder (``c2g-viz --grasps OUT_DIR``) or what "Make best grasps" made in
+the viewer with the same default pipeline (:func:`made_grasps`). The folder holds ``object.obj`` and ``grasps.npz``
+in the object file's frame, and ``summary.json`` with each grasp's metrics. The explorer centres the object
+(``ObjectMesh.T_file_obj``), so the hands are shifted into that frame here.
 """
 
 from __future__ import annotations
@@ -15,16 +16,20 @@ import numpy as np
 
 from c2g_core.errors import UserInputError
 from c2g_core.geometry import ObjectMesh, load_object
+from c2g_core.pipeline import grasp_records
+from c2g_core.structs import GraspResult
 
 _METRICS = (("vol_cm3", "vol {:.2f} cm³"), ("depth_cm", "depth {:.2f} cm"), ("sd_cm", "SD {:.2f} cm"),
-            ("hold_rate", "holds in {:.0%} of the perturbed simulations"), ("success", "success {}"))  # fmt: skip
+            ("hold_rate", "holds in {:.0%} of the perturbed simulations"), ("success", "success {}"),
+            ("rank_hold_rate", "held in {:.0%} of the ranking's simulations"))  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
 class GeneratedGrasps:
     """The grasps of one `c2g generate` folder, in the frame of the object as the explorer loads it."""
 
-    folder: Path
+    folder: Path | None
+    """The `c2g generate` folder (None: made in the viewer)."""
     obj: ObjectMesh
     hand_verts: np.ndarray  # (K, V, 3), metres, the loaded object's frame
     hand_faces: np.ndarray  # (F, 3)
@@ -41,6 +46,13 @@ class GeneratedGrasps:
         if m.get("refined_blocks"):
             parts.append("refined: " + ", ".join(m["refined_blocks"]))
         return f"**grasp {k} of {len(self)}** · " + (" · ".join(parts) or "no metrics in summary.json")
+
+
+def made_grasps(obj: ObjectMesh, result: GraspResult, seed: int) -> GeneratedGrasps:
+    """The grasps ``GraspEngine.synthesize`` made for ``obj`` (its frame), as the "Results" folder shows them."""
+    summary = {"object": obj.name, "num_grasps": len(result), "seed": seed, "ranked_by": result.ranked_by}
+    return GeneratedGrasps(None, obj, np.asarray(result.hand_verts, np.float32), np.asarray(result.hand_faces),
+                           grasp_records(result), summary)  # fmt: skip
 
 
 def load_generated(folder: Path, num_points: int = 2048) -> GeneratedGrasps:

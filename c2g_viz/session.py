@@ -25,7 +25,7 @@ import viser
 
 from c2g_core.geometry import ObjectMesh, load_object
 from c2g_core.hand.topology import PART_NAMES
-from c2g_core.pipeline import GraspEngine
+from c2g_core.pipeline import GraspEngine, SamplingConfig
 from c2g_core.refine import RefineConfig
 from c2g_core.refine.selection import SELECTION_PRESETS
 from c2g_core.structs import HandParams
@@ -35,7 +35,7 @@ from c2g_viz.colors import REFINED_HAND_RGB, STATE_RGB, part_states
 from c2g_viz.panels import BEST_HYPOTHESIS, ControlPanel, PanelDefaults, make_control_panel, make_loss_plot
 from c2g_viz.refinement_view import BLOCK_NAMES, VIEWER_REFINE, RefinementView, parts_text, refinement_view
 from c2g_viz.render import DEFAULT_FOV_RAD, VIEW_DIRECTION, Backend, camera_distance
-from c2g_viz.results import GeneratedGrasps
+from c2g_viz.results import GeneratedGrasps, made_grasps
 from c2g_viz.uploads import UploadError, load_uploaded_object
 from c2g_viz.worker import LatestWorker
 
@@ -63,6 +63,9 @@ class SessionConfig:
     """Surface points sampled on uploaded objects (the networks' N)."""
     prefetch: bool = True
     """Pre-compute the "A → B" stops in the background after sampling, so dragging is a lookup."""
+    best: SamplingConfig = SamplingConfig()
+    """What "Make best grasps" runs: c2g generate's default pipeline (its `num_grasps` is the initial "Grasps";
+    each click takes the next seed, starting at `seed`)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,7 +90,8 @@ class ClientSession(GraspActions):
         defaults: Initial control values.
         cfg: Settings.
         sources: What each "Bundled object" label loads (a path or bundled name); a label maps to itself otherwise.
-        results: A `c2g generate` folder's grasps (``c2g-viz --grasps``): a "Results" folder shows each of them.
+        results: A `c2g generate` folder's grasps (``c2g-viz --grasps``), shown first in the "Results" folder
+            (where "Make best grasps" puts the grasps it makes).
     """
 
     def __init__(self, engine: GraspEngine, target: Any, obj: ObjectMesh, defaults: PanelDefaults,
@@ -116,6 +120,7 @@ class ClientSession(GraspActions):
         self.iteration = 0
         self.part_faces = scene.split_faces_by_part(engine.hand.faces.numpy(), engine.hand.parts.numpy())
         self.results = results
+        self.best_seed = cfg.best.seed  # the seed of the next "Make best grasps"
         directions = engine.latent_directions
         self.panel: ControlPanel = make_control_panel(target.gui, defaults, num_results=len(results or ()),
                                                       num_directions=0 if directions is None else len(directions.std),
@@ -123,6 +128,7 @@ class ClientSession(GraspActions):
         self.frame = self._compute(0.0, "linear")
         self.nodes = scene.create_scene(target.scene, obj, self.frame.vertices, self.part_faces)
         self._apply_frame(self.frame)
+        self.result_nodes: viser.MeshHandle | None = None
         if results is not None:
             self.result_nodes = scene.add_result_hand(target.scene, results.hand_verts[0], results.hand_faces)
             self.show_result()
@@ -193,9 +199,9 @@ class ClientSession(GraspActions):
         p.gui_check.on_click(lambda _: self._button_task(p.gui_check, self.check_grasp))
         p.gui_reset_view.on_click(lambda _: self._fit_camera())
         p.gui_rule.on_update(lambda _: self._show_rule())
-        if p.gui_result is not None and p.gui_show_result is not None:
-            p.gui_result.on_update(lambda _: self.show_result())
-            p.gui_show_result.on_update(lambda _: self.show_result())
+        p.gui_result.on_update(lambda _: self.show_result())
+        p.gui_show_result.on_update(lambda _: self.show_result())
+        p.gui_make_best.on_click(lambda _: self._button_task(p.gui_make_best, self.make_best_grasps))
 
     # ------------------------------------------------------------------ object
     def _fit_camera(self) -> None:
@@ -359,18 +365,58 @@ class ClientSession(GraspActions):
 
     # ------------------------------------------------------------------ grasp display
     def show_result(self) -> None:
-        """Show the chosen grasp of the `c2g generate` folder (``--grasps``) with its metrics."""
-        if self.results is None or self.panel.gui_result is None or self.panel.gui_show_result is None:
-            return
+        """Show the chosen grasp of the "Results" folder (``--grasps`` or "Make best grasps") with its metrics."""
         with self.lock:
+            if self.results is None or self.result_nodes is None:
+                return
             k = int(np.clip(int(self.panel.gui_result.value), 0, len(self.results) - 1))
             with self.atomic():
                 self.result_nodes.vertices = self.results.hand_verts[k]
-                # the folder's grasps belong to its object: hidden while another object is loaded
+                # the grasps belong to their object: hidden while another object is loaded
                 self.result_nodes.visible = bool(self.panel.gui_show_result.value) and self.obj is self.results.obj
-                assert self.panel.gui_result_info is not None
                 self.panel.gui_result_info.content = self.results.describe(k)
                 self._refresh_check()
+
+    def make_best_grasps(self) -> None:
+        """Make "Grasps" grasps of the current object with c2g generate's default pipeline (`SessionConfig.best`:
+        several PAP hands per grasp, ranked) and show them in the "Results" folder, best first."""
+        with self.lock:
+            obj, k, seed = self.obj, max(1, int(self.panel.gui_best_count.value)), self.best_seed
+        cfg = dataclasses.replace(self.cfg.best, num_grasps=k, seed=seed)
+        steps, made = cfg.refine.steps, k * cfg.candidates
+        note = self.notify("Best grasps", f"refining {made} hands: 0/{steps}", loading=True)
+        t0 = time.monotonic()
+        last = [t0]
+
+        def on_step(step: int, *_: Any) -> None:
+            if note is not None and time.monotonic() - last[0] > 0.5:
+                last[0] = time.monotonic()
+                note.body = f"refining {made} hands: {step}/{steps}" + (" (then ranking them)" if step == steps
+                                                                          and made > k else "")  # fmt: skip
+
+        try:
+            res = self.engine.synthesize(obj, cfg, on_step=on_step)
+        finally:
+            if note is not None:
+                note.remove()
+        with self.lock:
+            if self.obj is not obj:
+                self.notify("Best grasps discarded", "the object changed while they were made; make them again")
+                return
+            self.best_seed = seed + 1
+            self.results = made_grasps(obj, res, seed)
+            p = self.panel
+            with self.atomic():
+                if self.result_nodes is not None:
+                    self.result_nodes.remove()
+                self.result_nodes = scene.add_result_hand(self.target.scene, res.hand_verts[0], res.hand_faces)
+                p.gui_result.max = max(1, k - 1)
+                p.gui_result.disabled = k == 1
+                p.gui_show_result.value = True
+            p.gui_result.value = 0  # fires show_result
+            self.show_result()
+        kept = f"the {k} best of {made} hands, ranked by {res.ranked_by}" if res.ranked_by else f"{k} hands"
+        self.notify("Best grasps", f"{obj.name}: {kept} (seed {seed}, {time.monotonic() - t0:.0f} s)")
 
     def _show_visibility(self) -> None:
         with self.lock:

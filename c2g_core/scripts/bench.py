@@ -233,15 +233,15 @@ def bench_generate(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
 def bench_ranking(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
     """``synthesize`` of 8 grasps three ways, side by side from a warm engine: the paper's pipeline (one hand per
     grasp), the default number of candidates per grasp (:data:`~c2g_core.pipeline.DEFAULT_CANDIDATES`) ranked by
-    the proxy (penetration volume and grip loss, no simulation), and the same ranked in simulation (2 pybullet runs
-    per candidate, the mug's decomposition cached; the default where pybullet is installed). The ratios are each
-    against the paper's pipeline."""
+    the proxy (penetration volume and grip loss, no simulation), and the same ranked in simulation
+    (:data:`~c2g_core.pipeline.DEFAULT_RANK_RUNS` pybullet runs per candidate, the mug's decomposition cached; the
+    default where pybullet is installed). The ratios are each against the paper's pipeline."""
     k, m, steps = (1, 2, 2) if cfg.quick else (8, DEFAULT_CANDIDATES, cfg.steps)
     reps = 1 if cfg.quick else 2
     ways = {"paper": (1, SamplingConfig()), "ranked": (m, SamplingConfig(rank_by="proxy")),
             "sim_ranked": (m, SamplingConfig(rank_by="simulation"))}  # fmt: skip
     engine.synthesize(obj, ways["sim_ranked"][1], k=1, seed=0, steps=2, candidates=2)  # warm: decomposition cache
-    out: dict[str, Any] = {"k": k, "candidates": m, "steps": steps}
+    out: dict[str, Any] = {"k": k, "candidates": m, "rank_runs": SamplingConfig().rank_runs, "steps": steps}
     for name, (cands, scfg) in ways.items():
         rank_s: list[float] = []
 

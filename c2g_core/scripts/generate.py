@@ -19,7 +19,7 @@ from c2g_core.atomic import write_atomic
 from c2g_core.errors import ArgumentError
 from c2g_core.geometry.objects import ObjectScaleWarning, load_object, require_hand_scale
 from c2g_core.metrics.penetration import require_voxel_budget
-from c2g_core.pipeline import EngineConfig, SamplingConfig, load_engine
+from c2g_core.pipeline import EngineConfig, SamplingConfig, grasp_records, load_engine
 from c2g_core.structs import GraspResult
 
 log = logging.getLogger(__name__)
@@ -168,12 +168,8 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
             log.info("GSR %.1f %% (%d of %d grasps hold: Vol < 5 cm³ and SD < 2 cm); E-GSR %.1f %%, R-GSR %.1f %% "
                      "(%d perturbed simulations per grasp)", rates["gsr_pct"], int(checks.success.sum()), len(checks),
                      rates["egsr_pct"], rates["rgsr_pct"], checks.runs)  # fmt: skip
-    for k in range(len(result)):
-        if result.refined_blocks is not None:
-            from c2g_core.refine import BLOCK_NAMES
-
-            per_grasp[k]["refined_blocks"] = [n for n, m in zip(BLOCK_NAMES, result.refined_blocks[k]) if m]
-        per_grasp[k]["diverged"] = bool(result.diverged[k]) if result.diverged is not None else False
+    for rec, extra in zip(per_grasp, grasp_records(result)):
+        rec.update(extra)
     summary = {
         "object": obj.name, "source_path": obj.source_path, "units": cfg.units or "m",
         "num_grasps": sampling.num_grasps, "seed": sampling.seed, "candidates": sampling.candidates,

@@ -81,7 +81,7 @@ def test_each_grasp_can_be_shown_and_checked_in_the_page(generated, engine) -> N
             wait_for(lambda: "grasp 2 of 3" in panel.gui_result_info.content, timeout=30, what="grasp 2")
             np.testing.assert_allclose(session.result_nodes.vertices, res.hand_verts[2])
             page.locator(f'[id="{panel.gui_check._impl.uuid}"]').click()
-            wait_for(lambda: "grasp 2 of the folder" in panel.gui_check_text.content, timeout=120,
+            wait_for(lambda: "result grasp 2" in panel.gui_check_text.content, timeout=120,
                      what="the check of grasp 2")  # fmt: skip
             assert "holds" in panel.gui_check_text.content.lower()
             session.set_object(load_object("mug", num_points=256))  # another object: the folder's hands hide

@@ -365,3 +365,43 @@ def test_a_multi_hypothesis_graspnet_gets_a_hand_selector(mug) -> None:
     finally:
         s.close()
         server.stop()
+
+
+def test_make_best_grasps_fills_the_results_with_the_default_pipeline(engine, mug) -> None:
+    """"Make best grasps" runs `GraspEngine.synthesize` with the session's pipeline, shows the kept hands best first,
+    takes the next seed on every click, and its hands hide (and stop being the checked hand) on another object."""
+    from c2g_core.geometry import load_object
+    from c2g_core.pipeline import SamplingConfig
+    from c2g_viz.panels import NO_RESULTS
+
+    best = SamplingConfig(num_grasps=3, candidates=2, rank_by="simulation", refine=RefineConfig(steps=2))
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    s = ClientSession(engine, server, mug, PanelDefaults(("mug", "cube"), "mug", best_grasps=3),
+                      SessionConfig(refine=RefineConfig(steps=2), prefetch=False, best=best))  # fmt: skip
+    try:
+        p = s.panel
+        assert s.results is None and s.result_nodes is None and p.gui_result_info.content == NO_RESULTS
+        p.gui_make_best.value = True  # runs synchronously here
+        want = engine.synthesize(mug, best)
+        assert s.results is not None and s.result_nodes is not None and len(s.results) == 3
+        np.testing.assert_allclose(s.results.hand_verts, want.hand_verts, atol=1e-6)
+        np.testing.assert_allclose(s.result_nodes.vertices, want.hand_verts[0], atol=1e-6)
+        assert p.gui_result.max == 2 and not p.gui_result.disabled and s.result_nodes.visible
+        info = p.gui_result_info.content
+        assert "grasp 0 of 3" in info and "of the ranking's simulations" in info
+        p.gui_result.value = 2
+        np.testing.assert_allclose(s.result_nodes.vertices, want.hand_verts[2], atol=1e-6)
+        with s.lock:
+            assert s._shown_hand()[2] == {"stage": "result", "grasp": 2}
+        p.gui_best_count.value = 1
+        p.gui_make_best.value = True  # the next seed, one grasp
+        again = engine.synthesize(mug, best, k=1, seed=1)
+        assert len(s.results) == 1 and p.gui_result.disabled
+        np.testing.assert_allclose(s.result_nodes.vertices, again.hand_verts[0], atol=1e-6)
+        s.set_object(load_object("cube", num_points=len(mug.points)))
+        assert not s.result_nodes.visible
+        with s.lock:
+            assert s._shown_hand()[2]["stage"] == "graspnet"
+    finally:
+        s.close()
+        server.stop()
