@@ -142,8 +142,8 @@ class EngineConfig:
 DEFAULT_CANDIDATES = 8
 """Hands made per hand returned by default (``c2g generate``, ``GraspEngine.synthesize``), ranked by
 :data:`DEFAULT_RANK_BY`. Measured with the shipped weights, 8 grasps per object (docs/results.md, "Ranking in
-simulation"): test E-GSR 63 % against 21 % for the paper's pipeline (M = 1) and 44 % for 4 hands ranked by the
-proxy; on val, where the choice was made, 73 % against 24 %. The rule to revert: set this to 1 (and
+simulation" and "Four ranking runs"): test E-GSR 66 % against 21 % for the paper's pipeline (M = 1) and 44 % for 4
+hands ranked by the proxy; on val, where the choice was made, 76 % against 24 %. The rule to revert: set this to 1 (and
 :data:`DEFAULT_RANK_BY` to "proxy"), and every default is the paper's pipeline again; ``c2g eval``'s rows do not read
 either."""
 
@@ -169,13 +169,13 @@ class SamplingConfig:
     pipeline measured (docs/results.md, "Ranking in simulation")."""
     rank_by: RankChoice = DEFAULT_RANK_BY
     """How the M·K hands are ranked after the volume bound: 'simulation' puts first the hands that hold in more
-    of 2 perturbed pybullet runs (c2g_core.refine.ranking.RANK_PERTURB; disjoint from the evaluation's runs), then
+    of `rank_runs` perturbed pybullet runs (c2g_core.refine.ranking.RANK_PERTURB; disjoint from the evaluation's), then
     the grip loss; 'proxy' uses the grip loss only (no simulation; test E-GSR 44 against 56 % at M = 4); 'auto',
     the default, is 'simulation' where pybullet is installed, else 'proxy' with a warning. The simulation costs
     about 0.13 to 0.17 s per hand made on a 2-core CPU (`c2g bench --items ranking`)."""
     rank_runs: int = DEFAULT_RANK_RUNS
-    """Perturbed pybullet runs per hand of a 'simulation' ranking (the first runs of seed 1000: more runs tell the
-    hands that hold apart more finely, at about 0.07 s per run and hand)."""
+    """Perturbed pybullet runs per hand of a 'simulation' ranking (the first runs of seed 1000; 4 hold more often
+    than 2, test E-GSR +2.7 points; each run costs about 0.07 s per hand made)."""
     prior: LatentPrior = "standard"
     """Where the latent codes come from: 'standard' z ~ N(0, I) (the paper) or 'training-codes' (the posterior of a
     random training map, from codes shipped beside the weights)."""

@@ -15,6 +15,7 @@ from c2g_core.metrics.simulation import SimConfig
 from c2g_core.networks.latent_prior import LatentPrior
 from c2g_core.pipeline import EngineConfig
 from c2g_core.refine import RefineConfig
+from c2g_core.refine.ranking import RANK_PERTURB
 
 DEFAULT_GRASPS_ROOT = ASSETS / "data" / "grasps"
 DEFAULT_CATALOG = ASSETS / "data" / "objects.json"
@@ -53,9 +54,9 @@ class EvalConfig:
     simulation`)."""
     candidates: int = 4
     """Hands made per kept hand in the pap-ranked and pap-sim-ranked rows."""
-    rank_runs: int = 2
+    rank_runs: int = RANK_PERTURB.runs
     """Perturbed pybullet runs per hand in the pap-sim-ranked row's ranking (seed 1000, disjoint from the
-    evaluation's runs)."""
+    evaluation's runs; the user default's; 2 until 2026-12-22)."""
     prior: LatentPrior = "standard"
     """Where every row's latent codes come from: 'standard' z ~ N(0, I) (the paper) or 'training-codes' (the
     posterior of a random training map)."""

@@ -9,9 +9,9 @@ volume bound first and the grip loss second, the best of several refined hands h
 grasps.
 
 With ``RankConfig.by = "simulation"`` (what users get by default where pybullet is installed), the ranking also
-simulates each hand under gravity a few times (:data:`RANK_PERTURB`: 2 perturbed pybullet runs, one with the hand's
-collision mesh cropped to the object and one with the whole hand, start poses drawn from a seed of their own) and
-prefers the hands that hold in more of them.
+simulates each hand under gravity a few times (:data:`RANK_PERTURB`: 4 perturbed pybullet runs, alternately with the
+hand's collision mesh cropped to the object and with the whole hand, start poses drawn from a seed of their own)
+and prefers the hands that hold in more of them.
 Those runs are disjoint from the evaluation's canonical run and from its robust test (seed 0), so a grasp kept for
 holding in them is not judged by the same noise it was chosen on.
 """
@@ -68,10 +68,13 @@ def resolve_rank_by(choice: RankChoice) -> RankBy:
     return "proxy"
 
 
-RANK_PERTURB = PerturbConfig(runs=2, seed=1000, vhacd_variants=(VhacdConfig(),), early_stop_runs=0)
+RANK_PERTURB = PerturbConfig(runs=4, seed=1000, vhacd_variants=(VhacdConfig(),), early_stop_runs=0)
 """The simulations a ``simulation`` ranking runs per hand: the peer decomposition (the canonical run's, so no second
-V-HACD per object), the cropped and the whole hand mesh, start poses and solver iterations of seed 1000 (the
-evaluation's robust test draws seed 0)."""
+V-HACD per object), the cropped and the whole hand mesh in turn, start poses and solver iterations of seed 1000 (the
+evaluation's robust test draws seed 0). 4 runs rather than 2 (until 2026-12-22): 8 candidates per grasp ranked by 4
+runs hold more often than by 2 (E-GSR, paired by object: val +2.7 points, +0.5 … +5.0; test +2.7, +1.7 … +3.8;
+docs/results.md, "Four ranking runs"). The first runs of a seed are the same whatever ``runs`` is, so
+``--rank-runs 2`` is the earlier ranking."""
 
 
 @dataclasses.dataclass(frozen=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,7 @@ from c2g_core.data.export import pose_hands
 from c2g_core.geometry import load_object
 from c2g_core.geometry.objects import make_object_mesh
 from c2g_core.hand import default_hand
-from c2g_core.metrics.robust import PerturbConfig
+from c2g_core.metrics.robust import PerturbConfig, draw_perturbations
 from c2g_core.objects import build_recipe_mesh
 from c2g_core.objects.catalog import read_catalog
 from c2g_core.refine.ranking import RANK_PERTURB, GraspScores, RankConfig, rank_grasps, score_grasps
@@ -62,3 +63,6 @@ def test_a_simulation_ranking_prefers_the_hand_that_holds_and_draws_its_own_runs
     assert score_grasps(hand, obj, verts).hold_rate is None  # RankConfig's default never simulates
     # the ranking's runs are not the evaluation's: another seed, and only the canonical decomposition
     assert RANK_PERTURB.seed != PerturbConfig().seed and len(RANK_PERTURB.vhacd_variants) == 1
+    # fewer runs are the first runs of the same seed (--rank-runs 2 is the ranking of before 2026-12-22)
+    two = draw_perturbations(dataclasses.replace(RANK_PERTURB, runs=2))
+    assert two == draw_perturbations(RANK_PERTURB)[:2] and {pt.crop_index for pt in two} == {0, 1}

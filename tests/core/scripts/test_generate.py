@@ -63,9 +63,9 @@ def test_generate_writes_aligned_outputs(tmp_path) -> None:
     assert len(scene.geometry) == 4
     summary = json.loads((out / "summary.json").read_text())
     assert summary["num_grasps"] == 3 and len(summary["grasps"]) == 3 and summary["candidates"] == 2
-    assert summary["ranked_by"] == "simulation" and summary["rank_runs"] == 2  # the default ranking
+    assert summary["ranked_by"] == "simulation" and summary["rank_runs"] == 4  # the default ranking
     for g in summary["grasps"]:  # the kept hands, best first, with the share of the ranking's runs they held in
-        assert g["rank_hold_rate"] in (0.0, 0.5, 1.0) and isinstance(g["refined_blocks"], list)
+        assert g["rank_hold_rate"] in (0.0, 0.25, 0.5, 0.75, 1.0) and isinstance(g["refined_blocks"], list)
     ranks = [g["rank_hold_rate"] for g in summary["grasps"] if g["vol_cm3"] < 5.0]
     assert ranks == sorted(ranks, reverse=True)
     assert {"contact_s", "graspnet_s", "refine_s", "rank_s", "total_s"} <= set(summary["timings_s"])  # 6 made, 3 kept
