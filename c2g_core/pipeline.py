@@ -176,6 +176,10 @@ class SamplingConfig:
     rank_runs: int = DEFAULT_RANK_RUNS
     """Perturbed pybullet runs per hand of a 'simulation' ranking (the first runs of seed 1000; 4 hold more often
     than 2, test E-GSR +2.7 points; each run costs about 0.07 s per hand made)."""
+    rank_workers: int | None = 0
+    """Processes for the ranking's simulations: 0 in this process (safe in any script), None one per CPU core when
+    16 or more hands are simulated (needs the script's `if __name__ == "__main__":` guard; c2g generate and the
+    viewer's "Make best grasps" use it). Same scores either way."""
     prior: LatentPrior = "standard"
     """Where the latent codes come from: 'standard' z ~ N(0, I) (the paper) or 'training-codes' (the posterior of a
     random training map, from codes shipped beside the weights)."""
@@ -468,7 +472,8 @@ class GraspEngine:
         if candidates > 1:
             t = time.perf_counter()
             ranked_by = resolve_rank_by(cfg.rank_by)
-            rank_cfg = RankConfig(by=ranked_by, perturb=dataclasses.replace(RANK_PERTURB, runs=cfg.rank_runs))
+            rank_cfg = RankConfig(by=ranked_by, perturb=dataclasses.replace(RANK_PERTURB, runs=cfg.rank_runs),
+                                  workers=cfg.rank_workers)  # fmt: skip
             if ranked_by == "simulation":  # several seconds after the refinement's progress bar: say what runs
                 log.info("ranking %d hands, those under 5 cm³ of penetration in %d pybullet runs each, to keep the "
                          "%d that hold best", len(verts), rank_cfg.perturb.runs, k)  # fmt: skip

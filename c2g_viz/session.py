@@ -63,7 +63,7 @@ class SessionConfig:
     """Surface points sampled on uploaded objects (the networks' N)."""
     prefetch: bool = True
     """Pre-compute the "A → B" stops in the background after sampling, so dragging is a lookup."""
-    best: SamplingConfig = SamplingConfig()
+    best: SamplingConfig = SamplingConfig(rank_workers=None)
     """What "Make best grasps" runs: c2g generate's default pipeline (its `num_grasps` is the initial "Grasps";
     each click takes the next seed, starting at `seed`)."""
 

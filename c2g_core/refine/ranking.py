@@ -22,6 +22,7 @@ import dataclasses
 import functools
 import importlib.util
 import logging
+import os
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -91,8 +92,26 @@ class RankConfig:
     """The runs of a ``simulation`` ranking."""
     sim: SimConfig = SimConfig()
     """Base simulation settings of a ``simulation`` ranking (the paper's: gravity −z, 35 steps, 1 kg)."""
-    workers: int = 0
-    """Worker processes for a ``simulation`` ranking (0: in this process)."""
+    workers: int | None = 0
+    """Worker processes for a ``simulation`` ranking (0 or 1: in this process). None: one per CPU core (at most
+    :data:`MAX_AUTO_WORKERS`) when at least :data:`MIN_POOL_HANDS` hands are simulated, else in this process (a
+    pool costs about 3 s to start; 64 hands rank in 12 s instead of 18 on 2 cores, the same scores). A pool
+    spawns processes, so the calling script needs multiprocessing's ``if __name__ == "__main__":`` guard."""
+
+
+MIN_POOL_HANDS = 16
+"""Fewest simulated hands for which ``RankConfig.workers = None`` starts a worker pool."""
+MAX_AUTO_WORKERS = 8
+"""Most worker processes ``RankConfig.workers = None`` starts."""
+
+
+def ranking_workers(cfg: RankConfig, num_hands: int) -> int:
+    """Worker processes a ``simulation`` ranking of ``num_hands`` hands uses (:attr:`RankConfig.workers`)."""
+    if cfg.workers is not None:
+        return cfg.workers
+    if num_hands < MIN_POOL_HANDS:
+        return 0
+    return min(MAX_AUTO_WORKERS, os.cpu_count() or 1)
 
 
 class GraspScores(NamedTuple):
@@ -124,7 +143,8 @@ def score_grasps(
         hold = np.zeros(k)
         under = np.flatnonzero(np.asarray(pen.vol_cm3) < cfg.vol_bound_cm3)
         if len(under):
-            runs = robust_displacements(obj, verts[under], hand.faces.numpy(), cfg.sim, cfg.perturb, cfg.workers)
+            runs = robust_displacements(obj, verts[under], hand.faces.numpy(), cfg.sim, cfg.perturb,
+                                        ranking_workers(cfg, len(under)))  # fmt: skip
             hold[under] = runs.hold_rate
     return GraspScores(vol_cm3=pen.vol_cm3, grip=grip.numpy().astype(np.float64), hold_rate=hold)
 

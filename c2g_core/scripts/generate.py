@@ -36,8 +36,8 @@ class GenerateConfig:
     an object over 1 m or under 1 cm is refused with the units that would fit."""
     out: Path = Path("out/generate")
     """Output folder (created)."""
-    sampling: Annotated[SamplingConfig, tyro.conf.arg(name="")] = SamplingConfig()
-    """How many grasps and how they are made."""
+    sampling: Annotated[SamplingConfig, tyro.conf.arg(name="")] = SamplingConfig(rank_workers=None)
+    """How many grasps and how they are made (the ranking simulates in one process per CPU core)."""
     engine: Annotated[EngineConfig, tyro.conf.arg(name="")] = EngineConfig()
     """Weights and hand."""
     metrics: bool = True

@@ -66,3 +66,15 @@ def test_a_simulation_ranking_prefers_the_hand_that_holds_and_draws_its_own_runs
     # fewer runs are the first runs of the same seed (--rank-runs 2 is the ranking of before 2026-12-22)
     two = draw_perturbations(dataclasses.replace(RANK_PERTURB, runs=2))
     assert two == draw_perturbations(RANK_PERTURB)[:2] and {pt.crop_index for pt in two} == {0, 1}
+
+
+def test_ranking_starts_a_pool_only_when_asked_and_worth_it() -> None:
+    import os
+
+    from c2g_core.refine.ranking import MAX_AUTO_WORKERS, MIN_POOL_HANDS, ranking_workers
+
+    assert ranking_workers(RankConfig(), 1000) == 0  # the library default: in this process, safe in any script
+    assert ranking_workers(RankConfig(workers=3), 2) == 3  # an explicit count is kept
+    auto = RankConfig(workers=None)
+    assert ranking_workers(auto, MIN_POOL_HANDS - 1) == 0  # too few hands to pay for starting a pool
+    assert ranking_workers(auto, MIN_POOL_HANDS) == min(MAX_AUTO_WORKERS, os.cpu_count() or 1)
