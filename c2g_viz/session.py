@@ -389,7 +389,7 @@ class ClientSession(GraspActions):
         last = [t0]
 
         def on_step(step: int, *_: Any) -> None:
-            if note is not None and time.monotonic() - last[0] > 0.5:
+            if note is not None and (step == steps or time.monotonic() - last[0] > 0.5):
                 last[0] = time.monotonic()
                 note.body = f"refining {made} hands: {step}/{steps}" + (" (then ranking them)" if step == steps
                                                                           and made > k else "")  # fmt: skip
