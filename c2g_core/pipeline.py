@@ -178,7 +178,7 @@ class SamplingConfig:
     than 2, test E-GSR +2.7 points; each run costs about 0.07 s per hand made)."""
     rank_workers: int | None = 0
     """Processes for the ranking's simulations: 0 in this process (safe in any script), None one per CPU core when
-    16 or more hands are simulated (needs the script's `if __name__ == "__main__":` guard; c2g generate and the
+    at least 16 hands are simulated (needs the script's `if __name__ == "__main__":` guard; c2g generate and the
     viewer's "Make best grasps" use it). Same scores either way."""
     prior: LatentPrior = "standard"
     """Where the latent codes come from: 'standard' z ~ N(0, I) (the paper) or 'training-codes' (the posterior of a

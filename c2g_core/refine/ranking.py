@@ -93,10 +93,10 @@ class RankConfig:
     sim: SimConfig = SimConfig()
     """Base simulation settings of a ``simulation`` ranking (the paper's: gravity −z, 35 steps, 1 kg)."""
     workers: int | None = 0
-    """Worker processes for a ``simulation`` ranking (0 or 1: in this process). None: one per CPU core (at most
-    :data:`MAX_AUTO_WORKERS`) when at least :data:`MIN_POOL_HANDS` hands are simulated, else in this process (a
-    pool costs about 3 s to start; 64 hands rank in 12 s instead of 18 on 2 cores, the same scores). A pool
-    spawns processes, so the calling script needs multiprocessing's ``if __name__ == "__main__":`` guard."""
+    """Worker processes for a ``simulation`` ranking (0 or 1: in this process). None: one per CPU core, at most
+    MAX_AUTO_WORKERS, when at least MIN_POOL_HANDS hands are simulated, else in this process (a pool costs
+    about 3 s to start; 64 hands rank in 12 s instead of 18 on 2 cores, the same scores). A pool spawns
+    processes, so the calling script needs multiprocessing's ``if __name__ == "__main__":`` guard."""
 
 
 MIN_POOL_HANDS = 16
