@@ -1,6 +1,7 @@
 """Screenshot the c2g-viz page with the shipped weights in headless Chromium (for the README).
 
     .venv/bin/python tools/screenshot_viewer.py --compare --height 1700 --out docs/images/viewer.png   # the README shot
+    .venv/bin/python tools/screenshot_viewer.py --best --no-refine --height 1700 --out docs/images/viewer_best.png
 
 Needs Debian's chromium and the playwright Python package (no browser download).
 """
@@ -44,6 +45,9 @@ class Args:
     """Press "Compare PAP and global" instead (both hands at the last iteration)."""
     iteration: int | None = None
     """Iteration to show (None: the last)."""
+    best: bool = False
+    """Press "Make best grasps" (c2g generate's default pipeline) and show its best grasp alone (GraspNet's hand
+    hidden)."""
 
 
 def main(args: Args) -> None:
@@ -65,6 +69,9 @@ def main(args: Args) -> None:
             session.run_refinement(compare=args.compare)
         if args.iteration is not None:
             session.panel.gui_iteration.value = args.iteration
+        if args.best:
+            session.panel.gui_show_raw.value = False
+            session.make_best_grasps()
         if args.check:
             session.check_grasp()
         time.sleep(4.0)
