@@ -172,7 +172,7 @@ class SamplingConfig:
     of `rank_runs` perturbed pybullet runs (c2g_core.refine.ranking.RANK_PERTURB; disjoint from the evaluation's), then
     the grip loss; 'proxy' uses the grip loss only (no simulation; test E-GSR 44 against 56 % at M = 4); 'auto',
     the default, is 'simulation' where pybullet is installed, else 'proxy' with a warning. The simulation costs
-    about 0.13 to 0.17 s per hand made on a 2-core CPU (`c2g bench --items ranking`)."""
+    about 0.07 s per run and hand made on a 2-core CPU (`c2g bench --items ranking`)."""
     rank_runs: int = DEFAULT_RANK_RUNS
     """Perturbed pybullet runs per hand of a 'simulation' ranking (the first runs of seed 1000; 4 hold more often
     than 2, test E-GSR +2.7 points; each run costs about 0.07 s per hand made)."""

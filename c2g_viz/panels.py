@@ -209,7 +209,7 @@ def best_grasps_hint(sampling: SamplingConfig) -> str:
     m = sampling.candidates
     if m == 1:
         return "The paper's pipeline, as c2g generate --candidates 1: one PAP hand per sampled contact map"
-    how = ("ranked in simulation where pybullet is installed " f"({sampling.rank_runs} runs per hand)"
+    how = (f"ranked in simulation where pybullet is installed ({sampling.rank_runs} runs per hand)"
            if sampling.rank_by != "proxy" else "ranked by penetration and grip, without simulation")
     return (f"c2g generate's pipeline: {m} PAP hands per grasp, {how}, the K best kept; about 5 s per grasp on a "
             "2-core CPU")

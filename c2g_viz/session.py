@@ -68,6 +68,19 @@ class SessionConfig:
     each click takes the next seed, starting at `seed`)."""
 
 
+def _step_progress(note: Any, steps: int, body: Callable[[int], str]) -> Callable[..., None]:
+    """An ``on_step`` callback that writes ``body(step)`` into a loading notification (None: no browser) at most
+    twice a second, and at the last step."""
+    last = [time.monotonic()]
+
+    def on_step(step: int, *_: Any) -> None:
+        if note is not None and (step == steps or time.monotonic() - last[0] > 0.5):
+            last[0] = time.monotonic()
+            note.body = body(step)
+
+    return on_step
+
+
 @dataclasses.dataclass(frozen=True)
 class GraspFrame:
     """A contact map and GraspNet's hand for it."""
@@ -386,14 +399,9 @@ class ClientSession(GraspActions):
         steps, made = cfg.refine.steps, k * cfg.candidates
         note = self.notify("Best grasps", f"refining {made} hands: 0/{steps}", loading=True)
         t0 = time.monotonic()
-        last = [t0]
-
-        def on_step(step: int, *_: Any) -> None:
-            if note is not None and (step == steps or time.monotonic() - last[0] > 0.5):
-                last[0] = time.monotonic()
-                note.body = f"refining {made} hands: {step}/{steps}" + (" (then ranking them)" if step == steps
-                                                                          and made > k else "")  # fmt: skip
-
+        then = " (then ranking them)" if made > k else ""
+        on_step = _step_progress(note, steps, lambda step: f"refining {made} hands: {step}/{steps}"
+                                 + (then if step == steps else ""))  # fmt: skip
         try:
             res = self.engine.synthesize(obj, cfg, on_step=on_step)
         finally:
@@ -443,13 +451,7 @@ class ClientSession(GraspActions):
                                             palm_min=max(1, int(self.panel.gui_palm_min.value)))  # fmt: skip
             w_hand = max(0.0, float(self.panel.gui_hand_weight.value))
         note = self.notify("Refinement", f"{mode}: 0/{steps}", loading=True)
-        last = [time.monotonic()]
-
-        def on_step(step: int, *_: Any) -> None:
-            if note is not None and time.monotonic() - last[0] > 0.5:
-                last[0] = time.monotonic()
-                note.body = f"{mode}: {step}/{steps}"
-
+        on_step = _step_progress(note, steps, lambda step: f"{mode}: {step}/{steps}")
         params = HandParams.from_numpy(*(frame.params[k][None] for k in ("global_orient", "hand_pose", "transl")))
         try:
             cfg = dataclasses.replace(self.cfg.refine, mode=mode, steps=steps, selection=selection,  # type: ignore

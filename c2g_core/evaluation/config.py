@@ -13,9 +13,8 @@ from c2g_core.metrics.penetration import PenetrationConfig
 from c2g_core.metrics.robust import DEFAULT_MIN_HOLD_RATE
 from c2g_core.metrics.simulation import SimConfig
 from c2g_core.networks.latent_prior import LatentPrior
-from c2g_core.pipeline import EngineConfig
+from c2g_core.pipeline import DEFAULT_RANK_RUNS, EngineConfig
 from c2g_core.refine import RefineConfig
-from c2g_core.refine.ranking import RANK_PERTURB
 
 DEFAULT_GRASPS_ROOT = ASSETS / "data" / "grasps"
 DEFAULT_CATALOG = ASSETS / "data" / "objects.json"
@@ -54,7 +53,7 @@ class EvalConfig:
     simulation`)."""
     candidates: int = 4
     """Hands made per kept hand in the pap-ranked and pap-sim-ranked rows."""
-    rank_runs: int = RANK_PERTURB.runs
+    rank_runs: int = DEFAULT_RANK_RUNS
     """Perturbed pybullet runs per hand in the pap-sim-ranked row's ranking (seed 1000, disjoint from the
     evaluation's runs; the user default's; 2 until 2026-12-22)."""
     prior: LatentPrior = "standard"

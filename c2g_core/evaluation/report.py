@@ -113,7 +113,8 @@ def write_table(path: Path, results: dict) -> None:
         f"grasps per object and row; seed {cfg['seed']}; {cfg['engine']['num_points']} points; weights: "
         f"{meta['checkpoint']}; hand: {meta['hand']}. Refinement: {_refine_summary(cfg)}."
         + "".join(f" {r.name} (not in the paper): "
-                  + r.doc.format(candidates=cfg.get("candidates", 4), rank_runs=cfg.get("rank_runs", 2))
+                  + r.doc.replace("{candidates}", str(cfg.get("candidates", 4)))
+                  .replace("{rank_runs}", str(cfg.get("rank_runs", 2)))
                   for r in registered_rows() if not r.in_paper and r.name in rows),
         "",
         f"Metrics as the peer code computes them: depth = max over hand vertices inside the object of the distance "
