@@ -309,12 +309,24 @@ class C2GSynthDataset(torch.utils.data.Dataset):
 
     # ------------------------------------------------------------------ items
     def __getitem__(self, index: int) -> GraspSample:
-        shard_index, row = (int(v) for v in self._index[index])
+        return self.__getitems__([index])[0]
+
+    def __getitems__(self, indices: Sequence[int]) -> list[GraspSample]:
+        """The items at ``indices``, posing the hands of each shard's rows in one hand-layer call (the
+        ``DataLoader`` fetches a whole batch through this)."""
+        where = [tuple(int(v) for v in self._index[i]) for i in indices]
+        verts: dict[tuple[int, int], np.ndarray] = {}
+        for shard_index in sorted({s for s, _ in where}):
+            rows = np.array(sorted({r for s, r in where if s == shard_index}))
+            posed = self._pose(self._shards[shard_index], rows).float().numpy()
+            verts.update({(shard_index, int(r)): v for r, v in zip(rows, posed)})
+        return [self._item(s, r, verts[(s, r)]) for s, r in where]
+
+    def _item(self, shard_index: int, row: int, hand_verts: np.ndarray) -> GraspSample:
         shard = self._shards[shard_index]
         object_id, scale = str(shard.object_id[row]), float(shard.object_scale[row])
         points, normals = self.object_points(object_id, scale)
         contact = np.array(self.shard_contact(shard_index)[row], dtype=np.float32)
-        verts = self._pose(shard, np.array([row]))[0].float().numpy()
         sample = GraspSample(
             points=points.copy(),
             normals=normals.copy(),
@@ -322,7 +334,7 @@ class C2GSynthDataset(torch.utils.data.Dataset):
             global_orient=shard.global_orient[row].copy(),
             hand_pose=shard.hand_pose[row].copy(),
             transl=shard.transl[row].copy(),
-            hand_verts=verts,
+            hand_verts=hand_verts.copy(),
         )
         return self.transform(sample) if self.transform is not None else sample
 

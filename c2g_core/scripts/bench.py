@@ -431,7 +431,31 @@ def bench_training(cfg: BenchConfig, obj: Any, **_: Any) -> dict:
                         **_stats(times), "batch": tcfg.batch_size, "num_points": tcfg.num_points,
                         "samples_per_s": tcfg.batch_size / statistics.median(times), "amp_auto": amp == auto,
                     }  # fmt: skip
+            out[f"GraspNet_mixed/{device}"] = _bench_mixed_step(cfg, obj, preset, device, Path(tmp))
     return out
+
+
+def _bench_mixed_step(cfg: BenchConfig, obj: Any, preset: str, device: str, tmp: Path) -> dict:
+    """A GraspNet step as the full-split run takes it: a ContactCVAE (cpu preset, fresh weights) reconstructs the
+    maps of the preset's share of rows (``recon_prob``) before the step (data loading excluded)."""
+    run_cfg = GRASP_PRESETS[preset][1]
+    amp = resolve_amp(run_cfg.trainer.amp, torch.device(device))
+    tcfg = dataclasses.replace(run_cfg.trainer, device=device, batch_size=4 if cfg.quick else 32, amp=amp)
+    one = dataclasses.replace(run_cfg, trainer=tcfg, out=tmp / "GraspNet_mixed")
+    torch.manual_seed(0)
+    contact_model = ContactCVAE(CONTACT_PRESETS[preset][1].model)
+    empty = torch.utils.data.TensorDataset(torch.zeros(0, 1))
+    trainer = Trainer(one, GraspNet(one.model, default_hand()), train_set=empty, contact_model=contact_model)
+    batch = _train_batch(obj, tcfg.batch_size, tcfg.num_points or len(obj.points))
+
+    def step() -> None:
+        trainer.train_step(batch)
+        if device == "cuda":
+            torch.cuda.synchronize()
+
+    times = time_calls(step, 1 if cfg.quick else 5)
+    return {**_stats(times), "batch": tcfg.batch_size, "amp": amp, "recon_prob": one.recon_prob,
+            "samples_per_s": tcfg.batch_size / statistics.median(times)}  # fmt: skip
 
 
 ITEMS: dict[str, Callable[..., dict]] = {

@@ -184,10 +184,16 @@ class Trainer:
         cfg = self.cfg
         if self.contact_model is None or not isinstance(cfg, GraspTrainConfig) or cfg.recon_prob <= 0:
             return batch
+        rows = torch.nonzero(torch.rand(batch.contact.shape[0], generator=gen) < cfg.recon_prob)[:, 0].to(self.device)
+        if rows.numel() == 0:
+            return batch
+        # Only the picked rows are reconstructed (the model is in eval mode, so a row's map does not depend on the
+        # rest of the batch): at the default recon_prob of 0.5 this halves the step's largest cost after GraspNet.
         with torch.no_grad(), self._autocast():
-            rec = self.contact_model.reconstruct(batch.points, batch.contact, use_mean=cfg.recon_use_mean).float()
-        pick = (torch.rand(batch.contact.shape[0], generator=gen) < cfg.recon_prob).to(self.device)
-        return batch._replace(contact=torch.where(pick[:, None], rec, batch.contact))
+            rec = self.contact_model.reconstruct(
+                batch.points[rows], batch.contact[rows], use_mean=cfg.recon_use_mean
+            ).float()
+        return batch._replace(contact=batch.contact.index_copy(0, rows, rec.to(batch.contact.dtype)))
 
     def _save(self, epoch: int) -> Path | None:
         if not self.is_main:

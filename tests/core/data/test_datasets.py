@@ -142,6 +142,22 @@ def test_deterministic_and_cached(synth, hand, tmp_path, monkeypatch) -> None:
     assert not np.array_equal(other_seed[0].points, items[0].points)
 
 
+def test_a_batch_poses_its_hands_together_and_equals_its_items(synth, hand, tmp_path) -> None:
+    ds = _dataset(synth, hand, tmp_path / "cache")
+    indices = [3, 0, 4, 0, 1]  # both shards, out of order, one index twice
+    batch = ds.__getitems__(indices)
+    assert len(batch) == len(indices)
+    for i, got in zip(indices, batch):
+        want = ds[i]
+        for name, x, y in zip(GraspSample._fields, got, want):
+            if name == "hand_verts":
+                np.testing.assert_allclose(x, y, atol=1e-6)
+            else:
+                np.testing.assert_array_equal(x, y, err_msg=name)
+    batch[1].hand_verts[:] = 0.0  # each item owns its arrays
+    assert np.abs(batch[3].hand_verts).max() > 0
+
+
 def test_collate_and_transform(synth, hand, tmp_path) -> None:
     shift = lambda s: s._replace(points=s.points + 1.0)  # noqa: E731
     ds = _dataset(synth, hand, tmp_path / "cache", transform=shift)

@@ -138,6 +138,32 @@ def test_grasp_training_mixes_reconstructed_maps(tmp_path, data):
     assert seen and seen[0].shape[0] == 4 and not torch.allclose(seen[0], gt[:, : seen[0].shape[1]])
 
 
+def test_only_the_picked_rows_are_reconstructed(tmp_path, data):
+    contact = train(_cfg(CONTACT_PRESETS, tmp_path / "c", max_steps=1, val_every=100), *data)
+    cfg = dataclasses.replace(_cfg(GRASP_PRESETS, tmp_path / "g"), contact_checkpoint=contact.model_path,
+                              recon_prob=0.5, recon_use_mean=True)  # fmt: skip
+    from c2g_core.networks.graspnet import GraspNet
+
+    contact_model = ckpt.load_model(contact.model_path)
+    trainer = Trainer(cfg, GraspNet(cfg.model, cached_default_hand()), *data, contact_model=contact_model)
+    batch = next(iter(trainer._loader(data[0], [[0, 1, 2, 3]])))
+    draw = lambda s: torch.rand(4, generator=torch.Generator().manual_seed(s)) < 0.5  # noqa: E731  # _mix_contact's
+    seed = next(s for s in range(100) if 0 < int(draw(s).sum()) < 4)  # some rows picked, some not
+    picked = draw(seed)
+    mixed = trainer._mix_contact(batch, torch.Generator().manual_seed(seed))
+    for i in range(4):
+        if picked[i]:  # the row's own reconstruction, as if it were alone
+            with torch.no_grad():
+                want = contact_model.reconstruct(batch.points[i : i + 1], batch.contact[i : i + 1], use_mean=True)[0]
+            torch.testing.assert_close(mixed.contact[i], want.float(), atol=1e-5, rtol=1e-5)
+            assert not torch.allclose(mixed.contact[i], batch.contact[i])
+        else:
+            assert torch.equal(mixed.contact[i], batch.contact[i])
+    none = dataclasses.replace(cfg, recon_prob=1e-9)
+    trainer.cfg = none
+    assert trainer._mix_contact(batch, torch.Generator().manual_seed(0)) is batch
+
+
 def test_cli_help_and_smoke(tmp_path):
     run = lambda *a: subprocess.run([sys.executable, "-m", "c2g_core.scripts.train", *a],  # noqa: E731
                                     capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
