@@ -103,6 +103,10 @@ class RunConfig:
     grasp-set bar (val 0.75; train every grasp until its robust top-up is done, see docs/robust_test.md)."""
     resume: bool = False
     """Continue from the newest checkpoint in `out/checkpoints` (without it, an existing run is an error)."""
+    init_weights: Path | None = None
+    """Fine-tune: start the network from these weights (a `.safetensors` of the same network and architecture,
+    e.g. assets/checkpoints/contact_cvae.safetensors) with a fresh optimiser and schedule. A resumed run continues
+    from its own checkpoint instead."""
     hand: Path | None = None
     """Hand model file (MANO pkl or converted npz); None: the embedded default hand."""
     flat_hand_mean: bool = True

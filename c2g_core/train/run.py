@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import logging
+from pathlib import Path
 
 import torch
 from torch import nn
 from torch.utils.data import Dataset
 
-from c2g_core.checkpoint import load_model
+from c2g_core.checkpoint import check_hand, load_checkpoint, load_model
+from c2g_core.errors import UserInputError
 from c2g_core.hand import default_hand, load_mano
 from c2g_core.hand.model import HandModel
 from c2g_core.networks.contact_cvae import ContactCVAE
@@ -37,6 +39,32 @@ def build_network(cfg: AnyTrainConfig, hand: HandModel) -> nn.Module:
     if isinstance(cfg, Param2MeshTrainConfig):
         return Param2Mesh(cfg.model, hand)
     raise TypeError(f"unknown run config {type(cfg).__name__}")
+
+
+def init_from(model: nn.Module, cfg: AnyTrainConfig, hand: HandModel) -> None:
+    """Load ``cfg.init_weights`` into ``model`` (fine-tuning); the file must hold the same network and architecture."""
+    path = cfg.init_weights
+    assert path is not None
+    state = load_checkpoint(path)
+    have = state.metadata.get("model_class")
+    if have != type(model).__name__:
+        raise UserInputError(
+            f"--init-weights '{path}' holds a {have}, but this run trains a {type(model).__name__}: "
+            f"pass that network's weights (assets/checkpoints/ has one file per network)"
+        )
+    if have in ("GraspNet", "Param2Mesh"):
+        check_hand(Path(path), state.metadata.get("hand"), hand)
+    ours, theirs = model.state_dict(), state.model_state
+    differ = sorted(k for k in ours.keys() ^ theirs.keys()) + sorted(
+        k for k in ours.keys() & theirs.keys() if ours[k].shape != theirs[k].shape
+    )
+    if differ:
+        raise UserInputError(
+            f"--init-weights '{path}' holds another {have} architecture ({len(differ)} tensors differ, e.g. "
+            f"{differ[0]}): use the preset it was trained with (its config is in the .yaml beside it)"
+        )
+    model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in state.model_state.items()})
+    logger.info("initialised %s from %s (fine-tuning)", have, path)
 
 
 def build_datasets(cfg: AnyTrainConfig, hand: HandModel) -> tuple[Dataset, Dataset | None]:
@@ -69,6 +97,8 @@ def train(
     hand = make_hand(cfg)
     torch.manual_seed(cfg.trainer.seed)  # the initial weights are part of the run's reproducibility
     model = build_network(cfg, hand)
+    if cfg.init_weights is not None:
+        init_from(model, cfg, hand)
     if train_set is None:
         train_set, val_set = build_datasets(cfg, hand)
     contact_model = None

@@ -89,6 +89,27 @@ def test_time_budget_stops_a_run_that_resume_continues(tmp_path, data, monkeypat
         TrainerConfig(max_minutes=0.0)
 
 
+def test_a_run_fine_tunes_from_init_weights(tmp_path, data):
+    from c2g_core.errors import UserInputError
+
+    fast = {"batch_size": 2, "val_every": 100, "checkpoint_every": 100}
+    first = train(_cfg(CONTACT_PRESETS, tmp_path / "a", max_steps=2, **fast), *data)
+    tuned = _cfg(CONTACT_PRESETS, tmp_path / "b", max_steps=1, lr=0.0, warmup_steps=0, **fast)
+    res = train(dataclasses.replace(tuned, init_weights=first.checkpoint), *data)
+    weights = [k for k in _params(first.checkpoint) if "running_" not in k and "num_batches" not in k]  # not BN stats
+    a, b = _params(first.checkpoint), _params(res.checkpoint)
+    assert res.step == 1 and all(torch.equal(a[k], b[k]) for k in weights)  # lr 0: the loaded weights, unchanged
+    fresh = _params(train(dataclasses.replace(tuned, out=tmp_path / "c"), *data).checkpoint)
+    assert not all(torch.equal(a[k], fresh[k]) for k in weights)  # without it, the seed's initial weights
+    with pytest.raises(UserInputError, match="holds a ContactCVAE, but this run trains a GraspNet"):
+        grasp = _cfg(GRASP_PRESETS, tmp_path / "g", max_steps=1)
+        train(dataclasses.replace(grasp, init_weights=first.model_path), *data)
+    wider = dataclasses.replace(tuned.model, latent_dim=tuned.model.latent_dim + 1)
+    wide = dataclasses.replace(tuned, out=tmp_path / "w", model=wider)
+    with pytest.raises(UserInputError, match="another ContactCVAE architecture"):
+        train(dataclasses.replace(wide, init_weights=first.model_path), *data)
+
+
 def test_existing_run_needs_resume(tmp_path, data):
     (tmp_path / "r" / "checkpoints").mkdir(parents=True)
     (tmp_path / "r" / "checkpoints" / "step_00000001.safetensors").write_bytes(b"")
