@@ -9,7 +9,7 @@ import torch
 from torch import nn
 from torch.utils.data import Dataset
 
-from c2g_core.checkpoint import check_hand, load_checkpoint, load_model
+from c2g_core.checkpoint import check_hand, load_checkpoint, load_model, to_plain
 from c2g_core.errors import UserInputError
 from c2g_core.hand import default_hand, load_mano
 from c2g_core.hand.model import HandModel
@@ -64,7 +64,22 @@ def init_from(model: nn.Module, cfg: AnyTrainConfig, hand: HandModel) -> None:
             f"{differ[0]}): use the preset it was trained with (its config is in the .yaml beside it)"
         )
     model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in state.model_state.items()})
-    logger.info("initialised %s from %s (fine-tuning)", have, path)
+    changed = _changed_fields(state.config.get("model", {}), to_plain(cfg.model))
+    logger.info("initialised %s from %s (fine-tuning); changed: %s", have, path, ", ".join(changed) or "nothing")
+    if any(not name.startswith("weights.") for name in changed):
+        logger.warning("fine-tuning with model settings other than those of the weights: %s", ", ".join(changed))
+
+
+def _changed_fields(theirs: dict, ours: dict, prefix: str = "") -> list[str]:
+    """Dotted names of the config fields that differ (fields the file's config lacks are new settings, left out)."""
+    out = []
+    for key in sorted(theirs.keys() & ours.keys()):
+        a, b = theirs[key], ours[key]
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += _changed_fields(a, b, f"{prefix}{key}.")
+        elif a != b:
+            out.append(f"{prefix}{key} {a} -> {b}")
+    return out
 
 
 def build_datasets(cfg: AnyTrainConfig, hand: HandModel) -> tuple[Dataset, Dataset | None]:

@@ -213,7 +213,7 @@ class Trainer:
                 raise FileExistsError(f"'{self.out}' already holds checkpoints; pass --resume or choose another --out")
             return
         if latest is None:
-            logger.info("no checkpoint in %s; starting from scratch", self.ckpt_dir)
+            logger.info("no checkpoint in %s; starting at step 0", self.ckpt_dir)
             return
         state = ckpt.load_checkpoint(latest, self.device)
         self.model.load_state_dict(state.model_state)

@@ -110,6 +110,14 @@ def test_a_run_fine_tunes_from_init_weights(tmp_path, data):
         train(dataclasses.replace(wide, init_weights=first.model_path), *data)
 
 
+def test_fine_tuning_names_the_settings_it_changes():
+    from c2g_core.train.run import _changed_fields
+
+    theirs = {"frame": "contact", "weights": {"consistency": 0.05, "vertex": 35.0}, "width": 512}
+    ours = {"frame": "object", "weights": {"consistency": 0.005, "vertex": 35.0, "grip": 0.0}, "width": 512}
+    assert _changed_fields(theirs, ours) == ["frame contact -> object", "weights.consistency 0.05 -> 0.005"]
+
+
 def test_existing_run_needs_resume(tmp_path, data):
     (tmp_path / "r" / "checkpoints").mkdir(parents=True)
     (tmp_path / "r" / "checkpoints" / "step_00000001.safetensors").write_bytes(b"")
