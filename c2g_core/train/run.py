@@ -41,6 +41,19 @@ def build_network(cfg: AnyTrainConfig, hand: HandModel) -> nn.Module:
     raise TypeError(f"unknown run config {type(cfg).__name__}")
 
 
+def _check_inputs(cfg: AnyTrainConfig) -> None:
+    """Fail before any work when a weights file the run reads is missing."""
+    given = {"--init-weights": cfg.init_weights}
+    if isinstance(cfg, GraspTrainConfig):
+        given["--contact-checkpoint"] = cfg.contact_checkpoint
+    for option, path in given.items():
+        if path is not None and not Path(path).is_file():
+            raise UserInputError(
+                f"{option} '{path}': no such file; the shipped weights are in assets/checkpoints/, a run's own in "
+                f"its --out folder (model.safetensors)"
+            )
+
+
 def init_from(model: nn.Module, cfg: AnyTrainConfig, hand: HandModel) -> None:
     """Load ``cfg.init_weights`` into ``model`` (fine-tuning); the file must hold the same network and architecture."""
     path = cfg.init_weights
@@ -109,6 +122,7 @@ def train(
     cfg: AnyTrainConfig, train_set: Dataset | None = None, val_set: Dataset | None = None
 ) -> TrainResult:
     """Train the network of ``cfg`` (datasets built from the config unless given)."""
+    _check_inputs(cfg)
     hand = make_hand(cfg)
     torch.manual_seed(cfg.trainer.seed)  # the initial weights are part of the run's reproducibility
     model = build_network(cfg, hand)

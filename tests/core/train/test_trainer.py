@@ -104,6 +104,8 @@ def test_a_run_fine_tunes_from_init_weights(tmp_path, data):
     with pytest.raises(UserInputError, match="holds a ContactCVAE, but this run trains a GraspNet"):
         grasp = _cfg(GRASP_PRESETS, tmp_path / "g", max_steps=1)
         train(dataclasses.replace(grasp, init_weights=first.model_path), *data)
+    with pytest.raises(UserInputError, match="--init-weights '.*nope.safetensors': no such file"):
+        train(dataclasses.replace(tuned, init_weights=tmp_path / "nope.safetensors"), *data)
     wider = dataclasses.replace(tuned.model, latent_dim=tuned.model.latent_dim + 1)
     wide = dataclasses.replace(tuned, out=tmp_path / "w", model=wider)
     with pytest.raises(UserInputError, match="another ContactCVAE architecture"):
