@@ -324,5 +324,10 @@ def load_model(path: str | Path, hand: Any = None, device: torch.device | str = 
     if ckpt.metadata["model_class"] in ("GraspNet", "Param2Mesh"):
         check_hand(Path(path), ckpt.metadata.get("hand"), hand)
     model = build_model(ckpt.metadata["model_class"], ckpt.config.get("model", {}), hand)
-    model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in ckpt.model_state.items()})
+    load_weights_into(model, ckpt)
     return model.to(device).eval()
+
+
+def load_weights_into(model: torch.nn.Module, ckpt: Checkpoint) -> None:
+    """Load a checkpoint's network state into ``model`` as float32 (exported files may hold fp16)."""
+    model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in ckpt.model_state.items()})

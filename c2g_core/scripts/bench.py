@@ -419,20 +419,24 @@ def bench_training(cfg: BenchConfig, obj: Any, **_: Any) -> dict:
                     empty = torch.utils.data.TensorDataset(torch.zeros(0, 1))  # train_step only: no data is read
                     trainer = Trainer(one, build(one.model), train_set=empty)
                     batch = _train_batch(obj, tcfg.batch_size, tcfg.num_points or len(obj.points))
-                    reps = 1 if cfg.quick or amp != auto else 3
-
-                    def step(trainer: Trainer = trainer, batch: Any = batch, device: str = device) -> None:
-                        trainer.train_step(batch)
-                        if device == "cuda":
-                            torch.cuda.synchronize()
-
-                    times = time_calls(step, reps)
+                    times = _time_train_steps(trainer, batch, device, 1 if cfg.quick or amp != auto else 3)
                     out[f"{name}/{device}/{amp}"] = {
                         **_stats(times), "batch": tcfg.batch_size, "num_points": tcfg.num_points,
                         "samples_per_s": tcfg.batch_size / statistics.median(times), "amp_auto": amp == auto,
                     }  # fmt: skip
             out[f"GraspNet_mixed/{device}"] = _bench_mixed_step(cfg, obj, preset, device, Path(tmp))
     return out
+
+
+def _time_train_steps(trainer: Trainer, batch: Any, device: str, reps: int) -> list[float]:
+    """Wall times of ``reps`` optimiser steps on one fixed batch (after the warm-up of ``time_calls``)."""
+
+    def step() -> None:
+        trainer.train_step(batch)
+        if device == "cuda":
+            torch.cuda.synchronize()
+
+    return time_calls(step, reps)
 
 
 def _bench_mixed_step(cfg: BenchConfig, obj: Any, preset: str, device: str, tmp: Path) -> dict:
@@ -447,13 +451,7 @@ def _bench_mixed_step(cfg: BenchConfig, obj: Any, preset: str, device: str, tmp:
     empty = torch.utils.data.TensorDataset(torch.zeros(0, 1))
     trainer = Trainer(one, GraspNet(one.model, default_hand()), train_set=empty, contact_model=contact_model)
     batch = _train_batch(obj, tcfg.batch_size, tcfg.num_points or len(obj.points))
-
-    def step() -> None:
-        trainer.train_step(batch)
-        if device == "cuda":
-            torch.cuda.synchronize()
-
-    times = time_calls(step, 1 if cfg.quick else 5)
+    times = _time_train_steps(trainer, batch, device, 1 if cfg.quick else 5)
     return {**_stats(times), "batch": tcfg.batch_size, "amp": amp, "recon_prob": one.recon_prob,
             "samples_per_s": tcfg.batch_size / statistics.median(times)}  # fmt: skip
 

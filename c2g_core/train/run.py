@@ -9,7 +9,7 @@ import torch
 from torch import nn
 from torch.utils.data import Dataset
 
-from c2g_core.checkpoint import check_hand, load_checkpoint, load_model, to_plain
+from c2g_core.checkpoint import check_hand, load_checkpoint, load_model, load_weights_into, to_plain
 from c2g_core.errors import UserInputError
 from c2g_core.hand import default_hand, load_mano
 from c2g_core.hand.model import HandModel
@@ -76,7 +76,7 @@ def init_from(model: nn.Module, cfg: AnyTrainConfig, hand: HandModel) -> None:
             f"--init-weights '{path}' holds another {have} architecture ({len(differ)} tensors differ, e.g. "
             f"{differ[0]}): use the preset it was trained with (its config is in the .yaml beside it)"
         )
-    model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in state.model_state.items()})
+    load_weights_into(model, state)
     changed = _changed_fields(state.config.get("model", {}), to_plain(cfg.model))
     logger.info("initialised %s from %s (fine-tuning); changed: %s", have, path, ", ".join(changed) or "nothing")
     if any(not name.startswith("weights.") for name in changed):
