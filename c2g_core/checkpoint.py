@@ -38,8 +38,16 @@ SUFFIX = ".safetensors"
 PICKLE_SUFFIXES = (".pt", ".pth", ".ckpt", ".pkl", ".pickle", ".bin", ".tar")
 
 
-class UnsafeCheckpointError(ValueError):
+class UnsafeCheckpointError(UserInputError):
     """Raised for pickle-based checkpoint files, which c2g never loads."""
+
+
+class CheckpointNotFoundError(UserInputError, FileNotFoundError):
+    """No checkpoint file at the given path."""
+
+
+class CheckpointFormatError(UserInputError):
+    """A file that is not a c2g safetensors checkpoint (another suffix, unreadable, or another format)."""
 
 
 class HandMismatchError(UserInputError):
@@ -129,7 +137,7 @@ def _check_suffix(path: Path) -> None:
             "matching config YAML beside it."
         )
     if path.suffix != SUFFIX:
-        raise ValueError(f"checkpoints are '{SUFFIX}' files, got '{path}'")
+        raise CheckpointFormatError(f"checkpoints are '{SUFFIX}' files, got '{path}'")
 
 
 def yaml_path(path: str | Path) -> Path:
@@ -210,12 +218,18 @@ def load_checkpoint(path: str | Path, device: torch.device | str = "cpu") -> Che
 
     Raises:
         UnsafeCheckpointError: For pickle-based files.
-        ValueError: If the file is not a c2g safetensors checkpoint.
+        CheckpointNotFoundError: If there is no file at ``path``.
+        CheckpointFormatError: If the file is not a c2g safetensors checkpoint.
+
+    All three are :class:`UserInputError`, so a command line shows them as one line naming the file.
     """
     path = Path(path)
     _check_suffix(path)
     if not path.is_file():
-        raise FileNotFoundError(f"no checkpoint at '{path}'")
+        raise CheckpointNotFoundError(
+            f"no checkpoint at '{path}': the shipped weights are in assets/checkpoints/, a training run's in its "
+            "--out folder (model.safetensors, step_*.safetensors)"
+        )
     try:
         from safetensors import safe_open
 
@@ -223,9 +237,15 @@ def load_checkpoint(path: str | Path, device: torch.device | str = "cpu") -> Che
             meta = dict(f.metadata() or {})
         tensors = load_file(str(path), device=str(device))
     except (SafetensorError, OSError) as e:
-        raise ValueError(f"'{path}' is not a readable safetensors file: {e}") from e
+        raise CheckpointFormatError(
+            f"'{path}' is not a readable safetensors file ({e}): the file is damaged or cut short; copy it again or "
+            "rewrite it with the run that made it"
+        ) from e
     if meta.get("format") != FORMAT:
-        raise ValueError(f"'{path}' is not a c2g checkpoint (format {meta.get('format')!r})")
+        raise CheckpointFormatError(
+            f"'{path}' is not a c2g checkpoint (format {meta.get('format')!r}, expected {FORMAT!r}): c2g reads the "
+            "files `c2g train` writes"
+        )
     model_state = {k[len("model."):]: v for k, v in tensors.items() if k.startswith("model.")}
     optim_state = None
     if meta.get("optim_param_groups"):

@@ -134,7 +134,10 @@ def train(
     if isinstance(cfg, GraspTrainConfig) and cfg.contact_checkpoint is not None:
         contact_model = load_model(cfg.contact_checkpoint)
         if not isinstance(contact_model, ContactCVAE):
-            raise ValueError(f"'{cfg.contact_checkpoint}' is a {type(contact_model).__name__}, not a ContactCVAE")
+            raise UserInputError(
+                f"--contact-checkpoint '{cfg.contact_checkpoint}' holds a {type(contact_model).__name__}, not a "
+                "ContactCVAE: pass the contact network's weights (assets/checkpoints/contact_cvae.safetensors)"
+            )
     elif isinstance(cfg, GraspTrainConfig) and cfg.recon_prob > 0:
         logger.warning("no --contact-checkpoint: GraspNet trains on GT contact maps only")
     return Trainer(cfg, model, train_set, val_set, contact_model=contact_model).train()

@@ -121,6 +121,22 @@ def test_a_missing_shard_file_is_one_line_before_any_work(sub, tmp_path) -> None
     _one_line(proc, str(missing), "no such shard file")
 
 
+def test_a_damaged_checkpoint_is_one_line_that_names_the_file(tmp_path) -> None:
+    """A weights folder whose graspnet.safetensors was cut short: one line naming that file, no traceback."""
+    import shutil
+
+    from c2g_core.pipeline import CHECKPOINT_FILES, DEFAULT_CHECKPOINT_DIR
+
+    weights = tmp_path / "weights"
+    weights.mkdir()
+    for name in (CHECKPOINT_FILES["contact"], CHECKPOINT_FILES["grasp"]):
+        shutil.copy(DEFAULT_CHECKPOINT_DIR / name, weights / name)
+    grasp = weights / CHECKPOINT_FILES["grasp"]
+    grasp.write_bytes(grasp.read_bytes()[:5000])
+    proc = _run([*GENERATE, "--checkpoint", str(weights), "--out", str(tmp_path / "o")])
+    _one_line(proc, "c2g generate: error:", str(grasp), "not a readable safetensors file")
+
+
 def test_a_hand_the_weights_were_not_trained_for_is_refused(tmp_path) -> None:
     from c2g_core.hand.mano import DEFAULT_HAND_PATH, read_mano_dict, write_mano_npz
 
