@@ -16,7 +16,10 @@ often when ``runs`` is a multiple of ``D·C``; the continuous draws and the iter
 seeded with ``seed`` (the same seed, the same perturbations, the same numbers). The outputs per grasp are the
 displacement of every run, ``hold_rate`` (the share of runs with SD below the paper's 2 cm) and ``sd_median_cm``.
 A grasp whose first ``early_stop_runs`` runs all move the object by more than ``early_stop_sd_cm`` is not run
-further (it falls whatever the perturbation; its hold rate is 0 and its median that of the runs made).
+further (it falls whatever the perturbation; its hold rate is 0 and its median that of the runs made). With
+``stop_when_decided`` a grasp also stops once so many runs dropped it that its hold rate can no longer reach
+``min_hold_rate``: for callers that need only the verdict (C2G-Synth's filter); a grasp that holds runs every run,
+so its numbers are those of the full set.
 
 Per set: E-GSR (:func:`~c2g_core.metrics.success.expected_success_rate`) and R-GSR
 (:func:`~c2g_core.metrics.success.robust_success_rate`). The canonical single run stays the paper's ``sd_cm``.
@@ -79,6 +82,15 @@ class PerturbConfig:
     """Stop after this many runs when every one moved the object by more than `early_stop_sd_cm` (0: never)."""
     early_stop_sd_cm: float = 5.0
     """Displacement that counts as clearly falling for the early stop, cm."""
+    stop_when_decided: bool = False
+    """Stop a grasp's runs once it cannot reach `min_hold_rate` any more (skipped runs count as drops, so its hold
+    rate stays below the bar, as the full set's would; the verdict is the full set's, the numbers of a dropped grasp
+    are not)."""
+
+    @property
+    def max_drops(self) -> int:
+        """Most runs a grasp may drop and still hold robustly (hold rate at least `min_hold_rate`)."""
+        return self.runs - next(h for h in range(self.runs + 1) if h / self.runs >= self.min_hold_rate)
 
     def __post_init__(self) -> None:
         if self.runs < 1:
@@ -156,14 +168,19 @@ def _grasp_runs(
     perturbations: list[Perturbation],
     early_stop_runs: int,
     early_stop_sd_cm: float,
+    max_drops: int | None = None,
 ) -> np.ndarray:
-    """Every run of one grasp (NaN after an early stop), cm."""
+    """Every run of one grasp (NaN after an early stop, or once more than ``max_drops`` runs dropped it), cm."""
     out = np.full(len(perturbations), np.nan)
+    drops = 0
     for i, pt in enumerate(perturbations):
         cfg = dataclasses.replace(sim, solver_iterations=pt.solver_iterations)
         out[i] = simulate_prepared(variants[pt.vhacd_index], hand_verts, faces_by_crop[pt.crop_index], cfg,
                                    pt.shift_m, pt.quat_xyzw)  # fmt: skip
         if early_stop_runs and i + 1 == early_stop_runs and np.all(out[: i + 1] > early_stop_sd_cm):
+            break
+        drops += not out[i] < MAX_SD_CM  # the hold test of _summarise
+        if max_drops is not None and drops > max_drops:
             break
     return out
 
@@ -211,7 +228,8 @@ def robust_batch(
         crops = {c: crop_hand_faces(base.vertices, base.faces, hv, hf, c) if c is not None else [hf] * len(hv)
                  for c in set(perturb.crop_variants)}  # fmt: skip
         tasks += [(job.variants, hv[g], [crops[c][g] for c in perturb.crop_variants], job.sim, perts,
-                   perturb.early_stop_runs, perturb.early_stop_sd_cm) for g in range(len(hv))]  # fmt: skip
+                   perturb.early_stop_runs, perturb.early_stop_sd_cm,
+                   perturb.max_drops if perturb.stop_when_decided else None) for g in range(len(hv))]  # fmt: skip
     if workers <= 1 or len(tasks) <= 1:
         rows = [_grasp_runs(*t) for t in tqdm(tasks, disable=not progress, desc="robust SD")]
     else:

@@ -168,8 +168,10 @@ def filter_grasps(
     res = FilterResult(np.zeros(b, dtype=np.int64), nan(), nan(), nan(), nan(), nan(), nan(),
                        np.full(b, -1, dtype=np.int64), palm_dirs[:, 2].astype(np.float64),
                        nan(), nan(), nan())  # fmt: skip
+    # The filter keeps only grasps that hold, so a grasp stops as soon as it cannot (the kept grasps' numbers are
+    # those of the full set, and a shard regenerates byte for byte either way).
     perturb = metrics.PerturbConfig(runs=max(cfg.robust_runs, 1), seed=cfg.robust_seed,
-                                    min_hold_rate=cfg.min_hold_rate)  # fmt: skip
+                                    min_hold_rate=cfg.min_hold_rate, stop_when_decided=True)  # fmt: skip
     prepared, variants = None, None
     for k in range(b):
         others = touching[k].sum() - touching[k, THUMB]

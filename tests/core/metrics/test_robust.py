@@ -56,6 +56,30 @@ def test_borderline_case_lands_strictly_between(sim):
     assert np.all(np.abs(res.sd_runs_cm - 2.0) < 0.2)  # every run lands near the bar
 
 
+def test_stopping_when_decided_keeps_every_verdict_and_a_holding_grasps_numbers(sim):
+    import dataclasses
+
+    tv, tf = _tray(BORDER_GAP_M)
+    full = robust_displacements(OBJ, tv[None], tf, sim, BORDER)
+    held = int(np.sum(full.sd_runs_cm < 2.0))
+    assert 0 < held < 8  # the borderline grasp: some bars hold it and some drop it
+    stopped_early = False
+    for bar in (held / 8, (held + 1) / 8, 1.0, 0.0):  # just reached, just missed, the strictest, every grasp
+        cfg = dataclasses.replace(BORDER, min_hold_rate=bar, stop_when_decided=True)
+        res = robust_displacements(OBJ, tv[None], tf, sim, cfg)
+        assert (res.hold_rate[0] >= bar) == (full.hold_rate[0] >= bar), bar
+        if full.hold_rate[0] >= bar:
+            np.testing.assert_array_equal(res.sd_runs_cm, full.sd_runs_cm)
+        else:
+            made = res.runs_made[0]
+            dropped = ~(res.sd_runs_cm[0, :made] < 2.0)
+            assert dropped[-1] and dropped.sum() == cfg.max_drops + 1  # it stopped at the first drop too many
+            np.testing.assert_array_equal(res.sd_runs_cm[0, :made], full.sd_runs_cm[0, :made])
+            stopped_early |= made < 8
+    assert stopped_early
+    assert [PerturbConfig(min_hold_rate=r).max_drops for r in (0.0, 0.5, 0.75, 0.8, 1.0)] == [8, 4, 2, 1, 0]
+
+
 def test_same_seed_same_numbers_other_seed_other_draws(sim):
     tv, tf = _tray(BORDER_GAP_M)
     a = robust_displacements(OBJ, tv[None], tf, sim, BORDER)
