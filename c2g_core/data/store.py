@@ -218,14 +218,14 @@ GT grasps are the networks' targets and the evaluation's reference, so they shou
 them (docs/robust_test.md). Grasps of shards that were not re-judged (NaN) always pass."""
 
 GRASP_SET_MIN_HOLD_RATE: Mapping[str, float | None] = MappingProxyType(
-    {"train": None, "val": DEFAULT_MIN_HOLD_RATE, "test": DEFAULT_MIN_HOLD_RATE}
+    {"train": DEFAULT_MIN_HOLD_RATE, "val": DEFAULT_MIN_HOLD_RATE, "test": DEFAULT_MIN_HOLD_RATE}
 )
 """The robust bar each split's grasp set applies by default (None: every stored grasp; a split not named here: None).
 
 val and test switched to :data:`DEFAULT_MIN_HOLD_RATE` once the robust top-up brought 80 % of their objects back to
-20 grasps at the bar; train stays as synthesised until its re-judging and top-up bring it back to its size bars
-(docs/robust_test.md, "Switching the grasp sets"). Reverting a split is one entry here; the readers take
-``min_hold_rate=None`` (every grasp) or a number to override it for one call."""
+20 grasps at the bar (2026-12-22), train once its re-judging and top-up brought it back to its size bars, 10,000
+grasps with 500 objects at 10 (2026-12-24; docs/robust_test.md, "Switching the grasp sets"). Reverting a split is one
+entry here (None); the readers take ``min_hold_rate=None`` (every grasp) or a number to override it for one call."""
 
 SplitBar = float | None | Literal["split"]
 """A reader's ``min_hold_rate``: a bar in [0, 1], None for every grasp, or ``"split"`` for

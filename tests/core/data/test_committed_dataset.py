@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from c2g_core.data.stats import summarize_split
+from c2g_core.data.store import DEFAULT_MIN_HOLD_RATE
 from c2g_core.objects.catalog import DEFAULT_CATALOG_PATH, read_catalog
 
 ROOT = Path(__file__).resolve().parents[3] / "assets" / "data" / "grasps"
@@ -14,9 +15,11 @@ HARD_CATEGORIES = ("box", "can", "jar", "fruit", "camera")
 """What a static hand cannot hold in the filter's simulation (dataset card, "Why boxes, jars, cans and fruit …")."""
 
 
-def test_train_has_10000_grasps_and_500_objects_with_10() -> None:
+def test_train_grasp_set_has_10000_grasps_at_the_robust_bar_and_500_objects_with_10() -> None:
     r = summarize_split(ROOT, "train", DEFAULT_CATALOG_PATH)
-    assert r["grasps"] >= 10_000 and r["objects_with_at_least"]["10"] >= 500
+    assert r["grasp_set_min_hold_rate"] == DEFAULT_MIN_HOLD_RATE  # the counts below are of the grasps at the bar
+    assert r["grasp_set"]["grasps"] >= 10_000 and r["objects_with_at_least"]["10"] >= 500
+    assert r["robust"]["judged"] == r["grasps"]  # every stored train grasp was judged by the robust test
 
 
 @pytest.mark.parametrize("split", ["val", "test"])

@@ -251,9 +251,10 @@ def test_by_default_each_split_applies_its_own_grasp_set_bar(hand, tmp_path) -> 
     for split in ("train", "val"):
         _write_shard(root / split / "shard_000_of_001.npz", hand, [0] * 25, hold=hold)
     kw = dict(root=root, catalog=catalog, hand=hand, num_points=N, cache_dir=tmp_path / "c", min_grasps_per_object=1)
-    assert gs.grasp_set_min_hold_rate("val") == gs.DEFAULT_MIN_HOLD_RATE and gs.grasp_set_min_hold_rate("train") is None
-    assert len(C2GSynthDataset("val", **kw)) == 20 and C2GSynthDataset("val", **kw).min_hold_rate == 0.75
-    assert len(C2GSynthDataset("train", **kw)) == 25  # train keeps every grasp until its robust top-up is done
-    assert len(C2GSynthDataset("val", min_hold_rate=None, **kw)) == 25
+    assert all(gs.grasp_set_min_hold_rate(s) == gs.DEFAULT_MIN_HOLD_RATE for s in ("train", "val", "test"))
+    assert gs.grasp_set_min_hold_rate("extra") is None  # a split the mapping does not name keeps every grasp
+    for split in ("train", "val"):
+        assert len(C2GSynthDataset(split, **kw)) == 20 and C2GSynthDataset(split, **kw).min_hold_rate == 0.75
+        assert len(C2GSynthDataset(split, min_hold_rate=None, **kw)) == 25
     with pytest.raises(ValueError, match="min_hold_rate must be in"):
         gs.resolve_min_hold_rate(1.5, "val")
