@@ -299,6 +299,33 @@ def crop_hand_faces(
     return [hf[near[k][hf].any(axis=1)] for k in range(hv3.shape[0])]
 
 
+class _MeshLists(threading.local):
+    """The Python lists a hand mesh is handed to pybullet in, reused from call to call (one set per thread).
+
+    pybullet 3.2.7's ``createCollisionShape(vertices=..., indices=...)`` keeps a reference to the sequences it is
+    given and never releases it: the outer vertex list, every ``[x, y, z]`` list in it and the index list (not the
+    numbers in them). Fresh lists per simulation leaked about 0.7 MB each, enough for a synthesis worker to grow
+    past 12 GB over a few tens of thousands of runs. Filling the same list objects in place leaks nothing and hands
+    pybullet the very same numbers."""
+
+    def __init__(self) -> None:
+        self.rows: list[list[float]] = []
+        self.vertices: list[list[float]] = []
+        self.indices: list[int] = []
+
+    def fill(self, vertices: np.ndarray, faces: np.ndarray) -> tuple[list[list[float]], list[int]]:
+        for _ in range(len(vertices) - len(self.rows)):
+            self.rows.append([0.0, 0.0, 0.0])
+        for row, xyz in zip(self.rows, vertices.tolist()):
+            row[:] = xyz
+        self.vertices[:] = self.rows[: len(vertices)]
+        self.indices[:] = faces.reshape(-1).tolist()
+        return self.vertices, self.indices
+
+
+_mesh_lists = _MeshLists()
+
+
 def _simulate(
     prepared: PreparedObject,
     hand_verts: np.ndarray,
@@ -321,8 +348,9 @@ def _simulate(
             deterministicOverlappingPairs=1, physicsClientId=cid,
         )  # fmt: skip
         if len(hand_faces):
+            vertices, indices = _mesh_lists.fill(hand_verts, hand_faces)
             hand_shape = p.createCollisionShape(
-                p.GEOM_MESH, vertices=hand_verts.tolist(), indices=hand_faces.reshape(-1).tolist(),
+                p.GEOM_MESH, vertices=vertices, indices=indices,
                 flags=p.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=cid,
             )  # fmt: skip
             hand_body = p.createMultiBody(baseMass=0, baseCollisionShapeIndex=hand_shape, physicsClientId=cid)

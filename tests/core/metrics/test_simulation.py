@@ -108,3 +108,25 @@ def test_an_object_without_volume_is_refused_before_vhacd(cfg, caplog):
     with caplog.at_level("WARNING"):
         assert simulation_displacement(tri_v, tri_f, tray_v, tray_f, cfg) == cfg.failure_cm
     assert prepare_object((OBJ_V, OBJ_F), cfg).vhacd_path  # a real volume still decomposes
+
+
+
+def test_many_simulations_do_not_grow_the_process_and_repeat_exactly(cfg):
+    """pybullet keeps every vertex list it is given; the hand mesh goes into the same lists each time, so the runs
+    of a synthesis worker (tens of thousands) do not pile up memory (fresh lists: about 140 MB over these 60 runs),
+    and meshes of different sizes in turn still give each its own result."""
+    from c2g_core.metrics.simulation import prepare_object, simulate_prepared
+
+    def rss_mb() -> float:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * 4096 / 1e6
+
+    fine = box((0.12, 0.12, 0.006), (0.0, 0.0, -HALF - 0.0035), max_edge=0.004)  # 5k vertices
+    coarse = _tray()
+    assert len(fine[0]) > 5000 > len(coarse[0])
+    prepared = prepare_object((OBJ_V, OBJ_F), cfg)
+    ref = [simulate_prepared(prepared, v, f, cfg) for v, f in (fine, coarse)]
+    start = rss_mb()
+    for _ in range(30):
+        assert [simulate_prepared(prepared, v, f, cfg) for v, f in (fine, coarse)] == ref
+    assert rss_mb() - start < 10.0
