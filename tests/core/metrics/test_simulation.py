@@ -111,7 +111,7 @@ def test_an_object_without_volume_is_refused_before_vhacd(cfg, caplog):
 
 
 
-def test_many_simulations_do_not_grow_the_process_and_repeat_exactly(cfg):
+def test_many_simulations_do_not_grow_the_process_and_repeat_exactly(cfg, monkeypatch):
     """pybullet keeps every vertex list it is given; the hand mesh goes into the same lists each time, so the runs
     of a synthesis worker (tens of thousands) do not pile up memory (fresh lists: about 140 MB over these 60 runs),
     and meshes of different sizes in turn still give each its own result."""
@@ -130,3 +130,10 @@ def test_many_simulations_do_not_grow_the_process_and_repeat_exactly(cfg):
     for _ in range(30):
         assert [simulate_prepared(prepared, v, f, cfg) for v, f in (fine, coarse)] == ref
     assert rss_mb() - start < 10.0
+
+    class FreshLists:  # new lists every run, as pybullet was fed before: the same numbers
+        def fill(self, vertices, faces):
+            return vertices.tolist(), faces.reshape(-1).tolist()
+
+    monkeypatch.setattr("c2g_core.metrics.simulation._mesh_lists", FreshLists())
+    assert [simulate_prepared(prepared, v, f, cfg) for v, f in (fine, coarse)] == ref
