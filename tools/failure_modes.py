@@ -31,13 +31,18 @@ def _pct(mask: np.ndarray) -> float:
     return float(100 * mask.mean())
 
 
-def failure_modes(grasps: list[dict]) -> dict[str, dict[str, float]]:
-    """Per row: n, and the percentages ok / vol_only / sd_only / both / dropped / no_penetration."""
+def _by_row(grasps: list[dict]) -> dict[str, list[dict]]:
+    """The grasps of a results.json grouped by row, in the file's order."""
     by_row: dict[str, list[dict]] = defaultdict(list)
     for g in grasps:
         by_row[g["row"]].append(g)
+    return by_row
+
+
+def failure_modes(grasps: list[dict]) -> dict[str, dict[str, float]]:
+    """Per row: n, and the percentages ok / vol_only / sd_only / both / dropped / no_penetration."""
     out = {}
-    for row, gs in by_row.items():
+    for row, gs in _by_row(grasps).items():
         vol = np.array([g["vol_cm3"] for g in gs])
         sd = np.array([g["sd_cm"] for g in gs])
         bad_vol, bad_sd = vol >= MAX_VOL_CM3, sd >= MAX_SD_CM
@@ -62,10 +67,7 @@ def hold_by_volume(grasps: list[dict], edges: list[float]) -> list[dict[str, flo
 
 
 def _print_by_volume(path: Path, edges: list[float]) -> None:
-    by_row: dict[str, list[dict]] = defaultdict(list)
-    for g in json.loads(path.read_text())["grasps"]:
-        by_row[g["row"]].append(g)
-    for row, gs in by_row.items():
+    for row, gs in _by_row(json.loads(path.read_text())["grasps"]).items():
         if "hold_rate" not in gs[0]:
             raise SystemExit(f"{path}: row {row!r} has no hold rates (run c2g eval with the robust test on)")
         print(f"\n{path}, {row}: {len(gs)} hands\n\n| Vol (cm³) | hands | mean hold rate | in contact (%) |")

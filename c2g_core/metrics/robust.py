@@ -217,6 +217,7 @@ def robust_batch(
 ) -> list[RobustSD]:
     """Judge the grasps of several objects in one worker pool (one task per grasp); one result per job."""
     perts = draw_perturbations(perturb)
+    max_drops = perturb.max_drops if perturb.stop_when_decided else None
     tasks: list[Any] = []
     for job in jobs:
         hv, hf = as_float64(job.hand_verts), as_int64(job.hand_faces)
@@ -228,8 +229,7 @@ def robust_batch(
         crops = {c: crop_hand_faces(base.vertices, base.faces, hv, hf, c) if c is not None else [hf] * len(hv)
                  for c in set(perturb.crop_variants)}  # fmt: skip
         tasks += [(job.variants, hv[g], [crops[c][g] for c in perturb.crop_variants], job.sim, perts,
-                   perturb.early_stop_runs, perturb.early_stop_sd_cm,
-                   perturb.max_drops if perturb.stop_when_decided else None) for g in range(len(hv))]  # fmt: skip
+                   perturb.early_stop_runs, perturb.early_stop_sd_cm, max_drops) for g in range(len(hv))]  # fmt: skip
     if workers <= 1 or len(tasks) <= 1:
         rows = [_grasp_runs(*t) for t in tqdm(tasks, disable=not progress, desc="robust SD")]
     else:
