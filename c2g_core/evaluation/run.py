@@ -14,7 +14,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-import multiprocessing
 import os
 import time
 from typing import Any
@@ -33,6 +32,7 @@ from c2g_core.metrics.robust import PerturbConfig, RobustJob, prepare_or_none, r
 from c2g_core.metrics.simulation import SimConfig, simulation_displacement
 from c2g_core.metrics.success import expected_success_rate, robust_success
 from c2g_core.pipeline import GraspEngine, load_engine
+from c2g_core.workers import process_map
 
 log = logging.getLogger(__name__)
 
@@ -106,10 +106,8 @@ def simulate(jobs: list[tuple[Any, np.ndarray, np.ndarray, SimConfig]], workers:
     """Displacements (cm) of all jobs, in order; in ``workers`` spawned processes when > 1."""
     if workers <= 1 or len(jobs) <= 1:
         return np.array([_simulate_job(j) for j in tqdm(jobs, desc="simulate", disable=not progress)])
-    ctx = multiprocessing.get_context("spawn")
-    with ctx.Pool(processes=min(workers, len(jobs))) as pool:
-        it = pool.imap(_simulate_job, jobs, chunksize=max(1, len(jobs) // (8 * workers)))
-        return np.array(list(tqdm(it, total=len(jobs), desc="simulate", disable=not progress)))
+    it = process_map(_simulate_job, jobs, min(workers, len(jobs)), chunksize=max(1, len(jobs) // (8 * workers)))
+    return np.array(list(tqdm(it, total=len(jobs), desc="simulate", disable=not progress)))
 
 
 def summarise(records: list[GraspRecord], groups: list[RowGrasps]) -> dict[str, RowSummary]:

@@ -30,7 +30,6 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-import multiprocessing
 from typing import Any
 
 import numpy as np
@@ -50,6 +49,7 @@ from c2g_core.metrics.simulation import (
     simulate_prepared,
 )
 from c2g_core.metrics.success import MAX_SD_CM
+from c2g_core.workers import process_map
 
 logger = logging.getLogger(__name__)
 _SIM = SimConfig()
@@ -233,10 +233,8 @@ def robust_batch(
     if workers <= 1 or len(tasks) <= 1:
         rows = [_grasp_runs(*t) for t in tqdm(tasks, disable=not progress, desc="robust SD")]
     else:
-        ctx = multiprocessing.get_context("spawn")
-        with ctx.Pool(processes=min(workers, len(tasks))) as pool:
-            rows = list(tqdm(pool.imap(_worker, tasks, chunksize=1), total=len(tasks), disable=not progress,
-                             desc="robust SD"))  # fmt: skip
+        it = process_map(_worker, tasks, min(workers, len(tasks)))
+        rows = list(tqdm(it, total=len(tasks), disable=not progress, desc="robust SD"))
     out, it = [], iter(rows)
     for job in jobs:
         k = len(job.hand_verts)

@@ -35,7 +35,6 @@ import ctypes
 import dataclasses
 import functools
 import logging
-import multiprocessing
 import os
 import sys
 import tempfile
@@ -53,6 +52,7 @@ from tqdm.auto import tqdm
 from c2g_core.errors import MissingExtraError
 from c2g_core.geometry.distance import signed_distance
 from c2g_core.metrics.arrays import MeshLike, as_float64, as_int64, mesh_arrays, mesh_key
+from c2g_core.workers import process_map
 
 if TYPE_CHECKING:
     from types import ModuleType
@@ -509,8 +509,6 @@ def simulation_displacements(
     jobs: list[Any] = [(prepared, hv[i], faces[i], cfg) for i in range(k)]
     if workers <= 1 or k <= 1:
         return np.array([simulate_prepared(*j) for j in tqdm(jobs, disable=not progress, desc="SD")], dtype=np.float64)
-    ctx = multiprocessing.get_context("spawn")
-    with ctx.Pool(processes=min(workers, k)) as pool:
-        it = pool.imap(_worker, jobs, chunksize=max(1, k // (4 * workers)))
-        out = list(tqdm(it, total=k, disable=not progress, desc="SD"))
+    it = process_map(_worker, jobs, min(workers, k), chunksize=max(1, k // (4 * workers)))
+    out = list(tqdm(it, total=k, disable=not progress, desc="SD"))
     return np.array(out, dtype=np.float64)

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import multiprocessing
 import shutil
 import time
 from collections.abc import Iterator
@@ -34,6 +33,7 @@ from c2g_core.objects.catalog import DEFAULT_CATALOG_PATH, read_catalog
 from c2g_core.objects.recipes import ObjectRecipe, build_recipe_mesh
 from c2g_core.synth.filter import palm_normals, robust_hold_rates
 from c2g_core.synth.optimise import hand_context
+from c2g_core.workers import process_map
 
 logger = logging.getLogger(__name__)
 
@@ -106,9 +106,7 @@ def _results(jobs: list[tuple], workers: int) -> Iterator[tuple[str, float]]:
         for job in jobs:
             yield _run_one(job)
         return
-    ctx = multiprocessing.get_context("spawn")
-    with ctx.Pool(min(workers, len(jobs)), initializer=_worker_init) as pool:
-        yield from pool.imap_unordered(_run_one, jobs)
+    yield from process_map(_run_one, jobs, min(workers, len(jobs)), ordered=False, initializer=_worker_init)
 
 
 def rejudge_arrays(arrays: dict[str, np.ndarray], recipes: dict[str, ObjectRecipe], cfg: RejudgeConfig,

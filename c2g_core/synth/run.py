@@ -16,14 +16,13 @@ import dataclasses
 import hashlib
 import json
 import logging
-import multiprocessing
-import queue
 import shutil
 import tempfile
 import time
 import typing
 from collections import Counter
 from collections.abc import Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +39,7 @@ from c2g_core.synth.filter import REJECT_REASONS, FilterConfig, filter_grasps, p
 from c2g_core.synth.init import TEMPLATE_NAMES, InitConfig
 from c2g_core.synth.optimise import GRASP_TYPES, CloseConfig, OptimConfig, hand_context, object_sdf, synthesize_batch
 from c2g_core.synth.rejudge import RejudgeConfig, rejudge_shard
+from c2g_core.workers import spawn_pool
 
 logger = logging.getLogger(__name__)
 
@@ -246,26 +246,24 @@ def _results(tasks: Iterator[tuple[int, tuple]], cfg: SynthConfig, workers: int)
         for i, job in tasks:
             yield i, _run_one(job)
         return
-    done: queue.Queue = queue.Queue()
-    ctx = multiprocessing.get_context("spawn")
-    with ctx.Pool(workers, initializer=_worker_init, initargs=(cfg.torch_threads,)) as pool:
+    with spawn_pool(workers, _worker_init, (cfg.torch_threads,)) as pool:
+        running: dict[Future, int] = {}
 
-        def submit() -> bool:
+        def submit() -> None:
             task = next(tasks, None)
-            if task is None:
-                return False
-            i, job = task
-            pool.apply_async(_run_one, (job,), callback=lambda st: done.put((i, st, None)),
-                             error_callback=lambda err: done.put((i, None, err)))  # fmt: skip
-            return True
+            if task is not None:
+                i, job = task
+                running[pool.submit(_run_one, job)] = i
 
-        running = sum(submit() for _ in range(workers))
+        for _ in range(workers):
+            submit()
         while running:
-            i, st, err = done.get()
-            if err is not None:
-                raise err
-            running += submit() - 1  # keep the freed worker busy while the result is handled
-            yield i, st
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                i = running.pop(fut)
+                st = fut.result()  # a task's error, or WorkerDiedError for a killed worker
+                submit()  # keep the freed worker busy while the result is handled
+                yield i, st
 
 
 def _check_partial_config(pdir: Path, cfg: SynthConfig) -> None:
