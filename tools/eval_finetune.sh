@@ -5,6 +5,8 @@
 #   tools/eval_finetune.sh contact|grasp RUN_DIR...
 # Each RUN_DIR holds the model.safetensors of a `c2g train contact|grasp ... --init-weights` run. Outputs under
 # docs/results/finetune/<run name>/ (models.json, val/, the run's logs), the shipped reference under .../shipped/.
+# CONTACT=DIR (a folder with contact_cvae.safetensors and .yaml) replaces the shipped ContactCVAE too, for a GraspNet
+# trained on that ContactCVAE's reconstructions:  CONTACT=docs/results/finetune/contact-ft-kl10 tools/eval_finetune.sh grasp RUN
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -23,10 +25,16 @@ for run in "$@"; do
     [ -f "$SHIPPED/$f.yaml" ] && ln -s "$PWD/$SHIPPED/$f.yaml" "$ck/$f.yaml"
   done
   rm -f "$ck/$FILE.safetensors" "$ck/$FILE.yaml"
+  if [ -n "${CONTACT:-}" ]; then
+    rm -f "$ck/contact_cvae.safetensors" "$ck/contact_cvae.yaml"
+    cp "$CONTACT/contact_cvae.safetensors" "$CONTACT/contact_cvae.yaml" "$ck/"
+  fi
   cp "$run/model.safetensors" "$ck/$FILE.safetensors"
   [ -f "$run/model.yaml" ] && cp "$run/model.yaml" "$ck/$FILE.yaml"
   mkdir -p "$OUT/$name"
   [ -f "$OUT/$name/models.json" ] || $PY tools/measure_models.py --split val --max-grasps 1000 --checkpoint "$ck" --out "$OUT/$name/models.json"
+  # the same figures on train grasps: how well the networks fit what they were trained on
+  [ -f "$OUT/$name/models_train.json" ] || $PY tools/measure_models.py --split train --max-grasps 1000 --checkpoint "$ck" --out "$OUT/$name/models_train.json"
   [ -f "$OUT/$name/val/results.json" ] || .venv/bin/c2g eval --objects val --grasps-per-object 8 --rows pap --workers 2 --checkpoint "$ck" --out "$OUT/$name/val"
   cp "$run/train_log.csv" "$run/val_log.csv" "$run/config.yaml" "$OUT/$name/" 2>/dev/null || true
   gzip -f "$OUT/$name/train_log.csv" 2>/dev/null || true
