@@ -6,7 +6,8 @@
         --run docs/results/training/graspnet_contact_frame.csv.gz "contact frame" \
         --out docs/images/graspnet_frame_curves.png
 
-A log may be gzipped (``.csv.gz``, as the large committed ones are).
+A log may be gzipped (``.csv.gz``, as the large committed ones are). ``A.csv+B.csv`` draws a run resumed or
+fine-tuned from another as one curve: B's steps continue from A's last step.
 """
 
 from __future__ import annotations
@@ -23,6 +24,22 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
+def _read_chain(paths: list[str], column: str) -> tuple[np.ndarray, np.ndarray]:
+    """Steps and values of one or more logs, each continuing from the previous one's last step."""
+    steps, values, offset = [], [], 0
+    for path in paths:
+        with (gzip.open(path, "rt") if path.endswith(".gz") else open(path)) as f:
+            rows = list(csv.DictReader(f))
+        if not rows:
+            raise SystemExit(f"{path}: no rows")
+        if column not in rows[0]:
+            raise SystemExit(f"{path}: no column {column!r}; it has {', '.join(rows[0])}")
+        steps.append(np.array([int(r["step"]) for r in rows]) + offset)
+        values.append(np.array([float(r[column]) for r in rows]))
+        offset = int(steps[-1][-1])
+    return np.concatenate(steps), np.concatenate(values)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--run", nargs=2, action="append", metavar=("CSV", "LABEL"), required=True)
@@ -34,11 +51,9 @@ def main() -> None:
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args()
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
-    for path, label in args.run:
-        with (gzip.open(path, "rt") if path.endswith(".gz") else open(path)) as f:
-            rows = list(csv.DictReader(f))
-        step = np.array([int(r["step"]) for r in rows])
-        y = np.array([float(r[args.column]) for r in rows]) * args.scale
+    for paths, label in args.run:
+        step, y = _read_chain(paths.split("+"), args.column)
+        y = y * args.scale
         k = min(args.window, len(y))
         smooth = np.convolve(y, np.ones(k) / k, mode="valid")
         ax.plot(step[k - 1 :], smooth, label=f"{label} (last {smooth[-1]:.3g})")
