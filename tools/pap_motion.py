@@ -5,9 +5,9 @@
 Samples ``--grasps`` contact maps of the object (shipped weights, seed 2), refines GraspNet's hands with PAP and
 prints, per hand: the blocks PAP frees (G global orientation, T translation, then the fingers' initials), the object
 points inside the hand (what L_ptr sees) at steps 0, 25, 50 and the last, the largest change of any hand-pose
-parameter over the run (rad), and how far the hand's centre moved (mm). A hand whose frees only fingers and whose
-fingers barely move is held at GraspNet's pose by the regulariser: ‖θ − θ0‖ pulls with a gradient of norm w_reg
-wherever θ ≠ θ0, so a finger moves only where the other terms push harder than that.
+parameter over the run (rad), and how far the hand moved (its translation, mm). ‖θ − θ0‖ pulls back with a
+gradient of norm w_reg wherever θ ≠ θ0, so a block moves only where the other terms push harder than that;
+``--w-reg`` shows how much of a hand's stillness is that pull (docs/results.md, "The regulariser's weight, tried").
 """
 
 from __future__ import annotations
