@@ -14,6 +14,7 @@ from c2g_core.hand.model import HandModel
 from c2g_core.losses.anatomy import joint_limit_loss
 from c2g_core.losses.consistency import contact_consistency_loss
 from c2g_core.losses.grip import grip_loss
+from c2g_core.losses.hand_depth import hand_depth_loss
 from c2g_core.losses.penetration import penetration_loss
 from c2g_core.losses.reconstruction import geodesic_rotation_loss, translation_loss, vertex_loss
 from c2g_core.networks.contact_frame import ContactFrame, contact_frame
@@ -48,6 +49,9 @@ class GraspLossWeights:
     grip: float = 0.0
     """Grip loss of the predicted hand's contacts (`c2g_core.losses.grip`; not in the paper; off by default, and
     then not computed)."""
+    hand_depth: float = 0.0
+    """Weight of the hand depth loss, the summed depth of the hand's vertices inside the object
+    (`c2g_core.losses.hand_depth`; not in the paper; off by default, and then not computed)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -211,6 +215,8 @@ class GraspNet(HandConditionedModule):
             if self.cfg.weights.grip > 0:
                 terms["grip"] = grip_loss(batch.points, batch.normals, pred.vertices, self._contact_ids,
                                           fast_search=True)  # fmt: skip
+            if self.cfg.weights.hand_depth > 0:
+                terms["hand_depth"] = hand_depth_loss(batch.points, batch.normals, pred.vertices)
         return terms
 
     def _winner_takes_all(self, pred: HandPrediction, batch: GraspSample) -> tuple[dict[str, Tensor], HandPrediction]:
@@ -230,9 +236,9 @@ class GraspNet(HandConditionedModule):
         return terms, take_hands(pred, torch.arange(len(best), device=best.device) * m + best)
 
     def loss_weights(self) -> dict[str, float]:
-        """Weights of the terms of :meth:`loss_dict` (the grip term only when weighted)."""
+        """Weights of the terms of :meth:`loss_dict` (the grip and hand depth terms only when weighted)."""
         w = dataclasses.asdict(self.cfg.weights)
-        return w if w["grip"] > 0 else {k: v for k, v in w.items() if k != "grip"}
+        return {k: v for k, v in w.items() if v > 0 or k not in ("grip", "hand_depth")}
 
     @torch.no_grad()
     def metrics_dict(self, batch: GraspSample) -> dict[str, Tensor]:

@@ -71,6 +71,22 @@ def test_grip_term_only_when_weighted():
     assert net.transl_head.weight.grad is not None and float(net.transl_head.weight.grad.abs().sum()) > 0
 
 
+def test_hand_depth_term_only_when_weighted():
+    hand = cached_default_hand()
+    base = GRASP_MODELS["smoke"]
+    batch = _batch(hand, 3, 64)
+    normals = torch.nn.functional.normalize(batch.normals, dim=-1)
+    # object points just around the template hand's centre: some vertices of any predicted hand are inside
+    batch = batch._replace(points=hand.v_template.mean(0) + 0.02 * normals, normals=normals)
+    assert "hand_depth" not in GraspNet(base, hand).loss_dict(batch)
+    net = GraspNet(dataclasses.replace(base, weights=dataclasses.replace(base.weights, hand_depth=1.0)), hand)
+    terms = net.loss_dict(batch)
+    assert set(terms) == set(net.loss_weights()) and "hand_depth" in terms
+    assert terms["hand_depth"].shape == (3,) and bool((terms["hand_depth"] >= 0).all())
+    terms["hand_depth"].sum().backward()
+    assert net.transl_head.weight.grad is not None and float(net.transl_head.weight.grad.abs().sum()) > 0
+
+
 def _multi(hypotheses: int, relax: float = 0.05) -> GraspNet:
     cfg = dataclasses.replace(GRASP_MODELS["smoke"], hypotheses=hypotheses, wta_relax=relax)
     torch.manual_seed(0)
