@@ -1,10 +1,12 @@
 """Where one PAP refinement step spends its time: wall time per step and the share of the KD-tree searches.
 
-    python benchmarks/profile_refine.py --object mug --grasps 16 --steps 30 [--torch-ops]
+    python benchmarks/profile_refine.py --object mug --grasps 16 --steps 30 [--torch-ops] [--breakdown]
 
 Times ``GraspEngine.refine`` (shipped weights) once as is and once under cProfile, and prints the per-step time,
 the share of the nearest-neighbour searches and the functions with the most own time. Not part of
-``c2g bench``: this is for finding the next thing to optimise.
+``c2g bench``: this is for finding the next thing to optimise. ``--breakdown`` also times one more run (without
+cProfile's overhead) split into the neighbour lists' rebuilds, their fresh searches (fast movers), the rest of the
+nearest-vertex searches (answering from the lists), the vertex normals, and the rest of the step.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=30, help="refinement steps to profile (default: 30)")
     ap.add_argument("--top", type=int, default=12, help="functions to list (default: 12)")
     ap.add_argument("--torch-ops", action="store_true", help="also list torch's own operators (torch.profiler)")
+    ap.add_argument("--breakdown", action="store_true", help="also split one run's time by part of the step")
     args = ap.parse_args()
     engine = GraspEngine.from_pretrained()
     obj = load_object(args.object)
@@ -60,6 +63,49 @@ def main() -> None:
         print(f"torch operators: {own / args.steps:.1f} ms of own time per step of {1e3 * wall_t / args.steps:.1f} ms "
               "(the rest: the KD-trees, Python)")
         print(ops.table(sort_by="self_cpu_time_total", row_limit=args.top))
+    if args.breakdown:
+        _breakdown(engine, obj, contact, pred, args.steps)
+
+
+def _breakdown(engine: GraspEngine, obj, contact, pred, steps: int) -> None:
+    """Time one refinement with timers around the parts of a step (wrapped for this run only)."""
+    import c2g_core.geometry.interior as interior
+    import c2g_core.geometry.neighbour_list as lists
+
+    spent: dict[str, float] = {}
+    patches = [(lists.NeighbourList, "_rebuild", "list rebuilds"), (lists, "nearest_points", "fresh searches"),
+               (lists.NeighbourList, "nearest", "nearest-vertex searches, all"),
+               (interior, "vertex_normals", "vertex normals")]  # fmt: skip
+    originals = [getattr(owner, name) for owner, name, _ in patches]
+
+    def timed(fn, key):
+        def run(*a, **k):
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                spent[key] = spent.get(key, 0.0) + time.perf_counter() - t0
+
+        return run
+
+    for (owner, name, key), fn in zip(patches, originals):
+        setattr(owner, name, timed(fn, key))
+    try:
+        t = time.perf_counter()
+        engine.refine(obj, contact, pred.params, "pap", steps, record=False)
+        wall = time.perf_counter() - t
+    finally:
+        for (owner, name, _), fn in zip(patches, originals):
+            setattr(owner, name, fn)
+    searches = spent.get("nearest-vertex searches, all", 0.0)
+    rows = {"list rebuilds": spent.get("list rebuilds", 0.0),
+            "fresh searches (fast movers)": spent.get("fresh searches", 0.0)}
+    rows["answers from the lists"] = searches - sum(rows.values())
+    rows["vertex normals"] = spent.get("vertex normals", 0.0)
+    rows["the rest (hand layer, losses, backward, Adam)"] = wall - searches - rows["vertex normals"]
+    print(f"\n{steps} steps, {1e3 * wall / steps:.1f} ms per step:")
+    for name, sec in rows.items():
+        print(f"  {name:48s} {1e3 * sec / steps:6.1f} ms per step")
 
 
 if __name__ == "__main__":

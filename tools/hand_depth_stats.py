@@ -58,7 +58,8 @@ def main(args: Args) -> None:
             for name, verts in hands.items():
                 stats.setdefault(f"L_ptr, {name}", []).extend(penetration_loss(pts, verts, hand.faces).tolist())
                 stats.setdefault(f"hand depth, {name}", []).extend(hand_depth_loss(pts, nrm, verts).tolist())
-    print(f"{args.split}, {len(samples)} grasps (metres)\n\n| loss, hands | mean | median | p90 |\n|---|---:|---:|---:|")
+    print(f"{args.split}, {len(samples)} grasps (metres)\n")
+    print("| loss, hands | mean | median | p90 |\n|---|---:|---:|---:|")
     for name, values in sorted(stats.items()):
         print(_row(name, values))
 
