@@ -50,8 +50,8 @@ class GraspLossWeights:
     """Grip loss of the predicted hand's contacts (`c2g_core.losses.grip`; not in the paper; off by default, and
     then not computed)."""
     hand_depth: float = 0.0
-    """Weight of the hand depth loss, the summed depth of the hand's vertices inside the object
-    (`c2g_core.losses.hand_depth`; not in the paper; off by default, and then not computed)."""
+    """Weight of the hand depth loss (`c2g_core.losses.hand_depth`), the summed depth of the hand's vertices
+    inside the object (not in the paper; off by default, and then not computed)."""
 
 
 @dataclasses.dataclass(frozen=True)
