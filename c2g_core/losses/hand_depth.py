@@ -21,7 +21,8 @@ from torch import Tensor
 from c2g_core.geometry.nn import gather_points, nearest_points
 
 DEFAULT_CUTOFF_M = 0.03
-"""Vertices farther than this from every object point are outside (deeper than any finger's half-thickness)."""
+"""Vertices farther than this from every object point count as outside: so far from the surface the nearest point's
+normal says little about the side, and a hand 3 cm inside an object is not a near miss to correct."""
 
 
 def hand_depth_loss(
