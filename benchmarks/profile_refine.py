@@ -77,6 +77,15 @@ def _breakdown(engine: GraspEngine, obj, contact, pred, steps: int) -> None:
                (lists.NeighbourList, "nearest", "nearest-vertex searches, all"),
                (interior, "vertex_normals", "vertex normals")]  # fmt: skip
     originals = [getattr(owner, name) for owner, name, _ in patches]
+    made: list[lists.NeighbourList] = []
+    init = lists.NeighbourList.__init__
+
+    def keep(self, *a, **k):
+        init(self, *a, **k)
+        made.append(self)
+
+    patches.append((lists.NeighbourList, "__init__", ""))
+    originals.append(init)
 
     def timed(fn, key):
         def run(*a, **k):
@@ -89,10 +98,10 @@ def _breakdown(engine: GraspEngine, obj, contact, pred, steps: int) -> None:
         return run
 
     for (owner, name, key), fn in zip(patches, originals):
-        setattr(owner, name, timed(fn, key))
+        setattr(owner, name, keep if name == "__init__" else timed(fn, key))
     try:
         t = time.perf_counter()
-        engine.refine(obj, contact, pred.params, "pap", steps, record=False)
+        res = engine.refine(obj, contact, pred.params, "pap", steps, record=False)
         wall = time.perf_counter() - t
     finally:
         for (owner, name, _), fn in zip(patches, originals):
@@ -106,6 +115,12 @@ def _breakdown(engine: GraspEngine, obj, contact, pred, steps: int) -> None:
     print(f"\n{steps} steps, {1e3 * wall / steps:.1f} ms per step:")
     for name, sec in rows.items():
         print(f"  {name:48s} {1e3 * sec / steps:6.1f} ms per step")
+    whole = int(res.active_blocks[:, 0].sum())
+    print(f"hands PAP frees whole (palm penetrating): {whole} of {len(res.active_blocks)}")
+    for nl in made:
+        calls = nl._calls * nl.query.shape[0]
+        print(f"lists with cut-off {100 * nl.cutoff_m:.2f} cm: {calls} grasp-calls, {nl.rebuilds} rebuilt, "
+              f"{nl.fresh_answers} answered by a fresh search ({100 * nl.fresh_answers / max(calls, 1):.0f} %)")
 
 
 if __name__ == "__main__":
