@@ -77,15 +77,12 @@ def _breakdown(engine: GraspEngine, obj, contact, pred, steps: int) -> None:
                (lists.NeighbourList, "nearest", "nearest-vertex searches, all"),
                (interior, "vertex_normals", "vertex normals")]  # fmt: skip
     originals = [getattr(owner, name) for owner, name, _ in patches]
-    made: list[lists.NeighbourList] = []
+    made: list[lists.NeighbourList] = []  # the run's lists, for their counters
     init = lists.NeighbourList.__init__
 
     def keep(self, *a, **k):
         init(self, *a, **k)
         made.append(self)
-
-    patches.append((lists.NeighbourList, "__init__", ""))
-    originals.append(init)
 
     def timed(fn, key):
         def run(*a, **k):
@@ -98,7 +95,8 @@ def _breakdown(engine: GraspEngine, obj, contact, pred, steps: int) -> None:
         return run
 
     for (owner, name, key), fn in zip(patches, originals):
-        setattr(owner, name, keep if name == "__init__" else timed(fn, key))
+        setattr(owner, name, timed(fn, key))
+    lists.NeighbourList.__init__ = keep
     try:
         t = time.perf_counter()
         res = engine.refine(obj, contact, pred.params, "pap", steps, record=False)
@@ -106,6 +104,7 @@ def _breakdown(engine: GraspEngine, obj, contact, pred, steps: int) -> None:
     finally:
         for (owner, name, _), fn in zip(patches, originals):
             setattr(owner, name, fn)
+        lists.NeighbourList.__init__ = init
     searches = spent.get("nearest-vertex searches, all", 0.0)
     rows = {"list rebuilds": spent.get("list rebuilds", 0.0),
             "fresh searches (fast movers)": spent.get("fresh searches", 0.0)}

@@ -42,9 +42,8 @@ def hand_depth_loss(
     Returns:
         Per-sample loss, differentiable w.r.t. the hand vertices.
     """
-    verts = hand_verts.float()
-    nearest = nearest_points(verts, points.float().detach(), max_distance=cutoff_m)
-    p = gather_points(points.float().detach(), nearest.idx)
-    n = gather_points(normals.float().detach(), nearest.idx)
+    verts, pts = hand_verts.float(), points.float().detach()
+    nearest = nearest_points(verts, pts, max_distance=cutoff_m)
+    p, n = gather_points(pts, nearest.idx), gather_points(normals.float().detach(), nearest.idx)
     depth = torch.relu(-((verts - p) * n).sum(-1))
     return torch.where(torch.isfinite(nearest.dists), depth, torch.zeros_like(depth)).sum(-1)
