@@ -14,3 +14,4 @@ from c2g_core.losses.reconstruction import geodesic_rotation_loss as geodesic_ro
 from c2g_core.losses.reconstruction import translation_loss as translation_loss
 from c2g_core.losses.reconstruction import vertex_loss as vertex_loss
 from c2g_core.losses.total import total_loss as total_loss
+from c2g_core.losses.touch import part_touch_loss as part_touch_loss

@@ -11,12 +11,14 @@ from torch import Tensor, nn
 
 from c2g_core.geometry.nn import nearest_points
 from c2g_core.hand.model import HandModel
+from c2g_core.hand.topology import PART_NAMES
 from c2g_core.losses.anatomy import joint_limit_loss
 from c2g_core.losses.consistency import contact_consistency_loss
 from c2g_core.losses.grip import grip_loss
 from c2g_core.losses.hand_depth import hand_depth_loss
 from c2g_core.losses.penetration import penetration_loss
 from c2g_core.losses.reconstruction import geodesic_rotation_loss, translation_loss, vertex_loss
+from c2g_core.losses.touch import part_touch_loss
 from c2g_core.networks.contact_frame import ContactFrame, contact_frame
 from c2g_core.networks.hand_head import (
     HandConditionedModule,
@@ -52,6 +54,9 @@ class GraspLossWeights:
     hand_depth: float = 0.0
     """Weight of the hand depth loss (`c2g_core.losses.hand_depth`), the summed depth of the hand's vertices
     inside the object (not in the paper; off by default, and then not computed)."""
+    touch: float = 0.0
+    """Weight of the part touch loss (`c2g_core.losses.touch`): how much farther than the GT hand's the parts
+    that touch the object in the GT grasp are (not in the paper; off by default, and then not computed)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -217,6 +222,9 @@ class GraspNet(HandConditionedModule):
                                           fast_search=True)  # fmt: skip
             if self.cfg.weights.hand_depth > 0:
                 terms["hand_depth"] = hand_depth_loss(batch.points, batch.normals, pred.vertices)
+            if self.cfg.weights.touch > 0:
+                terms["touch"] = part_touch_loss(batch.points, batch.normals, pred.vertices,
+                                                 gt_hand(self.hand, batch)[1], self.hand.parts, len(PART_NAMES))
         return terms
 
     def _winner_takes_all(self, pred: HandPrediction, batch: GraspSample) -> tuple[dict[str, Tensor], HandPrediction]:
@@ -236,9 +244,9 @@ class GraspNet(HandConditionedModule):
         return terms, take_hands(pred, torch.arange(len(best), device=best.device) * m + best)
 
     def loss_weights(self) -> dict[str, float]:
-        """Weights of the terms of :meth:`loss_dict` (the grip and hand depth terms only when weighted)."""
+        """Weights of the terms of :meth:`loss_dict` (the grip, hand depth and touch terms only when weighted)."""
         w = dataclasses.asdict(self.cfg.weights)
-        return {k: v for k, v in w.items() if v > 0 or k not in ("grip", "hand_depth")}
+        return {k: v for k, v in w.items() if v > 0 or k not in ("grip", "hand_depth", "touch")}
 
     @torch.no_grad()
     def metrics_dict(self, batch: GraspSample) -> dict[str, Tensor]:

@@ -1,6 +1,7 @@
 """Penetration-aware partial (PAP) and global refinement of predicted grasps (paper §3.3).
 
-``refine_grasp`` minimises ``w_cst·L_cst + w_ptr·L_ptr + w_reg·‖θ − θ0‖`` (plus ``w_grip·L_grip``, off by default)
+``refine_grasp`` minimises ``w_cst·L_cst + w_ptr·L_ptr + w_reg·‖θ − θ0‖`` (plus the grip, hand-in-object and touch
+terms, not in the paper and off by default)
 with Adam over the blocks chosen by :func:`~c2g_core.refine.selection.select_blocks` (PAP), over all blocks (global),
 or over none. Frozen blocks keep their values exactly: their gradients are masked and their values restored after
 every step.
@@ -30,6 +31,7 @@ from c2g_core.hand.topology import PART_NAMES
 from c2g_core.losses.consistency import contact_consistency_loss
 from c2g_core.losses.grip import grip_loss
 from c2g_core.losses.penetration import penetration_loss
+from c2g_core.losses.touch import part_touch_loss
 from c2g_core.refine.selection import (
     NUM_BLOCKS,
     SELECTION_PRESETS,
@@ -55,6 +57,10 @@ class RefineConfig:
     lr: float = 2e-3
     """Adam learning rate: the official code's 2e-3 (the paper says 2e-4, which removes less penetration in 200 steps;
     docs/results.md, "Refinement settings")."""
+    lr_schedule: Literal["constant", "cosine"] = "constant"
+    """'constant' (the paper's and the official code's) or 'cosine': decay the learning rate to zero over `steps`,
+    so the hands settle instead of wandering at a constant step size (docs/results.md, "A decaying step size,
+    tried")."""
     w_cst: float = 0.1
     """Weight of the contact-consistency loss ‖C′ − C″‖² (reduced over points by `consistency_reduction`)."""
     w_ptr: float = 2.0
@@ -66,6 +72,11 @@ class RefineConfig:
     w_grip: float = 0.0
     """Weight of the grip loss (`c2g_core.losses.grip`: how far the hand's contacts are from balancing; not in the
     paper; 0 keeps it out). Needs the object normals."""
+    w_touch: float = 0.0
+    """Weight of the touch term (`c2g_core.losses.touch`, against GraspNet's hand): every part that touches the
+    object in GraspNet's hand is pulled back onto the surface when refinement moves it away, so a hand that leaves
+    the object keeps its contacts (not in the paper; 0 keeps it out; docs/results.md, "Refinement that keeps the
+    contacts, tried"). Needs the object normals."""
     penetration_form: Literal["paper", "code"] = "paper"
     """'paper': mean distance over interior points; 'code': sum of squared distances."""
     consistency_reduction: Literal["mean", "sum"] = "mean"
@@ -166,7 +177,7 @@ def points_inside_per_part(
 
 def _loss_terms(
     hand: HandModel, params: list[Tensor], init: list[Tensor], points: Tensor, contact: Tensor, sdf: SdfGrid,
-    cfg: RefineConfig, record: bool, normals: Tensor | None, searches: _Searches,
+    cfg: RefineConfig, record: bool, normals: Tensor | None, searches: _Searches, init_verts: Tensor,
 ) -> tuple[dict[str, Tensor], Tensor]:
     go, hp, tr = params
     verts = hand(go, hp, transl=tr).vertices
@@ -187,6 +198,9 @@ def _loss_terms(
     if cfg.w_grip > 0:
         assert normals is not None
         terms["grip"] = grip_loss(points, normals, verts, ids, fast_search=True)
+    if cfg.w_touch > 0:
+        assert normals is not None
+        terms["touch"] = part_touch_loss(points, normals, verts, init_verts, hand.parts, len(PART_NAMES))
     return terms, verts
 
 
@@ -199,6 +213,8 @@ def _weighted(terms: dict[str, Tensor], cfg: RefineConfig) -> Tensor:
     total = cfg.w_cst * terms["consistency"] + cfg.w_ptr * terms["penetration"] + cfg.w_reg * terms["regulariser"]
     if cfg.w_hand_sdf > 0:
         total = total + cfg.w_hand_sdf * terms["hand_in_object"]
+    if cfg.w_touch > 0:
+        total = total + cfg.w_touch * terms["touch"]
     return total + cfg.w_grip * terms["grip"] if cfg.w_grip > 0 else total
 
 
@@ -225,13 +241,14 @@ def refine_grasp(
         cfg: weights, steps and the selection rule.
         record: keep the full per-step trajectory.
         on_step: called after every step with (step, params, per-grasp loss terms) — e.g. to animate a viewer.
-        normals: outward unit normals of ``points``; needed only when ``cfg.w_grip`` > 0.
+        normals: outward unit normals of ``points``; needed only when ``cfg.w_grip`` or ``cfg.w_touch`` > 0.
 
     Returns:
         A :class:`RefineResult`; never contains NaN (diverging grasps are reset to their last finite state).
     """
-    if cfg.w_grip > 0 and normals is None:
-        raise ValueError("RefineConfig.w_grip > 0 needs the object normals: pass normals= to refine_grasp")
+    for name in ("w_grip", "w_touch"):
+        if getattr(cfg, name) > 0 and normals is None:
+            raise ValueError(f"RefineConfig.{name} > 0 needs the object normals: pass normals= to refine_grasp")
     init = [params.global_orient.detach().float(), params.hand_pose.detach().float(), params.transl.detach().float()]
     b, device = init[0].shape[0], init[0].device
     parts = hand.parts
@@ -253,6 +270,10 @@ def refine_grasp(
     diverged = torch.zeros(b, dtype=torch.bool, device=device)
     steps = cfg.steps if cfg.mode != "none" and bool(blocks.any()) else 0
     opt = torch.optim.Adam(free, lr=cfg.lr) if steps else None
+    if cfg.lr_schedule not in ("constant", "cosine"):
+        raise ValueError(f"unknown lr_schedule {cfg.lr_schedule!r}; use 'constant' or 'cosine'")
+    schedule = (torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=steps)
+                if opt is not None and cfg.lr_schedule == "cosine" else None)  # fmt: skip
 
     searches = _Searches()
     if cfg.neighbour_lists and steps:
@@ -276,7 +297,7 @@ def refine_grasp(
             rec_losses.setdefault(name, []).append(_numpy(value))
         rec_losses.setdefault("total", []).append(_numpy(_weighted(terms, cfg)))
 
-    terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record, normals, searches)
+    terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record, normals, searches, v0)
     _record(terms, verts)
     for step in range(steps):
         assert opt is not None
@@ -289,6 +310,8 @@ def refine_grasp(
                 p.grad.mul_(m & ~diverged[:, None])
                 p.grad.nan_to_num_(0.0, 0.0, 0.0)
         opt.step()
+        if schedule is not None:
+            schedule.step()
         with torch.no_grad():
             bad = ~finite.clone()
             for p, p0, m in zip(free, init, masks):
@@ -300,7 +323,7 @@ def refine_grasp(
             for p, good in zip(free, last_good):
                 p.copy_(torch.where(diverged[:, None], good, p))
                 good.copy_(p)
-        terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record, normals, searches)
+        terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record, normals, searches, v0)
         _record(terms, verts)
         if on_step is not None:
             on_step(step + 1, HandParams(*(free[i].detach() for i in (0, 1, 2))), {k: v.detach() for k, v in

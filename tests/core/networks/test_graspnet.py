@@ -4,6 +4,7 @@ import pytest
 import torch
 
 from c2g_core.geometry.rotations import geodesic_angle
+from c2g_core.losses import part_touch_loss
 from c2g_core.networks.graspnet import GraspNet
 from c2g_core.networks.hand_head import params_to_rotmats
 from c2g_core.networks.param2mesh import Param2Mesh
@@ -85,6 +86,26 @@ def test_hand_depth_term_only_when_weighted():
     assert terms["hand_depth"].shape == (3,) and bool((terms["hand_depth"] >= 0).all())
     terms["hand_depth"].sum().backward()
     assert net.transl_head.weight.grad is not None and float(net.transl_head.weight.grad.abs().sum()) > 0
+
+
+
+def test_touch_term_only_when_weighted_and_measured_against_the_gt_hand():
+    hand = cached_default_hand()
+    base = GRASP_MODELS["smoke"]
+    near = hand.v_template[::25]  # object points around the template hand: the prediction's parts are in reach
+    batch = _batch(hand, 3, len(near))
+    batch = batch._replace(points=near + 0.06 * batch.points, normals=torch.nn.functional.normalize(batch.normals, dim=-1))
+    assert "touch" not in GraspNet(base, hand).loss_dict(batch)
+    net = GraspNet(dataclasses.replace(base, weights=dataclasses.replace(base.weights, touch=1.0)), hand).eval()
+    terms = net.loss_dict(batch)
+    assert set(terms) == set(net.loss_weights()) and "touch" in terms
+    assert terms["touch"].shape == (3,) and bool((terms["touch"] >= 0).all())
+    with torch.no_grad():
+        pred = net(batch.points, batch.contact).vertices
+    args = (batch.points, batch.normals, pred)
+    torch.testing.assert_close(terms["touch"], part_touch_loss(*args, batch.hand_verts, hand.parts, 6))
+    # a GT hand where the prediction is asks for nothing
+    assert torch.equal(net.loss_dict(batch._replace(hand_verts=pred))["touch"], torch.zeros(3))
 
 
 def _multi(hypotheses: int, relax: float = 0.05) -> GraspNet:

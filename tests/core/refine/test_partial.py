@@ -10,10 +10,14 @@ import torch
 from c2g_core.geometry import build_sdf_grid, compute_contact_map, load_object
 from c2g_core.geometry.neighbour_list import NeighbourList
 from c2g_core.hand import default_hand
-from c2g_core.hand.topology import INDEX, finger_pose_slice
+from c2g_core.hand.topology import INDEX, PART_NAMES, finger_pose_slice
 from c2g_core.losses.grip import grip_loss
+from c2g_core.losses.touch import DEFAULT_TOUCH_M, part_gaps
 from c2g_core.refine import RefineConfig, part_penetration, refine_grasp
 from c2g_core.structs import HandParams
+
+
+INDEX_PART = PART_NAMES.index("index")
 
 
 @pytest.fixture(scope="module")
@@ -120,6 +124,25 @@ def test_grip_term_needs_normals_and_balances_the_contacts(scene) -> None:
     assert grip(runs[1.0]) < grip(runs[0.0]) - 0.05
 
 
+
+def test_touch_term_keeps_the_touching_part_on_the_surface(scene) -> None:
+    """The index tip starts 6 mm deep; refinement pushes it out, and the touch term stops it at the surface."""
+    hand, sdf, points, params, contact = scene
+    normals = torch.nn.functional.normalize(points, dim=-1)  # the ball is centred at the origin
+    with pytest.raises(ValueError, match="normals"):
+        refine_grasp(hand, params, points, contact, sdf, RefineConfig(w_touch=1.0, steps=1))
+    cfg = RefineConfig(mode="global", steps=60, w_hand_sdf=1.0)
+    runs = {w: refine_grasp(hand, params, points, contact, sdf, dataclasses.replace(cfg, w_touch=w), record=True,
+                            normals=normals) for w in (0.0, 5.0)}  # fmt: skip
+
+    def index_gap(res) -> float:
+        verts = hand(res.params.global_orient, res.params.hand_pose, transl=res.params.transl).vertices
+        return float(part_gaps(points, normals, verts, hand.parts, 6)[0, INDEX_PART])
+
+    assert "touch" not in runs[0.0].trajectory.losses  # computed only when weighted
+    assert index_gap(runs[5.0]) < DEFAULT_TOUCH_M < index_gap(runs[0.0])
+    assert index_gap(runs[5.0]) > -0.003  # and out of the ball: not held in where it started, 6 mm deep
+
 @pytest.mark.parametrize("mode", ["pap", "global"])
 def test_neighbour_lists_give_the_fresh_search_result(scene, mode: str, monkeypatch) -> None:
     hand, sdf, points, params, contact = scene
@@ -136,3 +159,24 @@ def test_neighbour_lists_give_the_fresh_search_result(scene, mode: str, monkeypa
     assert fast.trajectory is not None and exact.trajectory is not None
     for name, values in exact.trajectory.losses.items():
         assert (fast.trajectory.losses[name] == values).all(), name
+
+
+def test_cosine_schedule_settles_the_hand_and_constant_does_not(scene) -> None:
+    hand, sdf, points, params, contact = scene
+    steps, lr = 20, 2e-3
+    runs = {s: refine_grasp(hand, params, points, contact, sdf,
+                            RefineConfig(steps=steps, mode="global", lr=lr, lr_schedule=s), record=True)
+            for s in ("constant", "cosine")}  # fmt: skip
+    last_step = {}
+    for name, res in runs.items():
+        tr = res.trajectory
+        assert tr is not None
+        last_step[name] = max(abs(tr.transl[-1] - tr.transl[-2]).max(), abs(tr.hand_pose[-1] - tr.hand_pose[-2]).max())
+    # the last cosine step runs at lr · (1 + cos(19π/20)) / 2 ≈ 0.006 lr; the constant one at lr
+    assert last_step["cosine"] < 0.05 * lr < last_step["constant"]
+    # the first step is the same: the schedule starts at lr
+    first = [r.trajectory.transl[1] for r in runs.values()]  # type: ignore[union-attr]
+    assert abs(first[0] - first[1]).max() < 1e-9
+    # an unknown schedule is refused (by the ValueError, or first by the test run's runtime type checks)
+    with pytest.raises((ValueError, TypeError), match="lr_schedule|linear"):
+        refine_grasp(hand, params, points, contact, sdf, RefineConfig(steps=1, lr_schedule="linear"))  # type: ignore[arg-type]
