@@ -94,7 +94,8 @@ def test_touch_term_only_when_weighted_and_measured_against_the_gt_hand():
     base = GRASP_MODELS["smoke"]
     near = hand.v_template[::25]  # object points around the template hand: the prediction's parts are in reach
     batch = _batch(hand, 3, len(near))
-    batch = batch._replace(points=near + 0.06 * batch.points, normals=torch.nn.functional.normalize(batch.normals, dim=-1))
+    normals = torch.nn.functional.normalize(batch.normals, dim=-1)
+    batch = batch._replace(points=near + 0.06 * batch.points, normals=normals)
     assert "touch" not in GraspNet(base, hand).loss_dict(batch)
     net = GraspNet(dataclasses.replace(base, weights=dataclasses.replace(base.weights, touch=1.0)), hand).eval()
     terms = net.loss_dict(batch)

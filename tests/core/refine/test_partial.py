@@ -16,7 +16,6 @@ from c2g_core.losses.touch import DEFAULT_TOUCH_M, part_gaps
 from c2g_core.refine import RefineConfig, part_penetration, refine_grasp
 from c2g_core.structs import HandParams
 
-
 INDEX_PART = PART_NAMES.index("index")
 
 
