@@ -30,12 +30,12 @@ import scipy.optimize
 import tyro
 from scipy.spatial import cKDTree
 
-from c2g_core.evaluation import EvalConfig, resolve_objects
-from c2g_core.evaluation.rows import object_seed
+from c2g_core.evaluation import resolve_objects
+from c2g_core.evaluation.objects import config_of_run
+from c2g_core.evaluation.rows import gt_subset, object_seed
 from c2g_core.geometry.sdf import signed_distance_exact
 from c2g_core.hand import default_hand
 from c2g_core.hand.topology import PART_NAMES
-from c2g_core.pipeline import EngineConfig
 from c2g_core.structs import HandParams
 
 
@@ -99,11 +99,7 @@ def _summary(name: str, cs: list[Contacts]) -> str:
 def main(args: Args) -> None:
     hand = default_hand()
     parts = hand.parts.numpy()
-    config = json.loads((args.runs[0] / "results.json").read_text())["config"]
-    engine = config.get("engine", config)
-    cfg = EvalConfig(objects=tuple(config["objects"]), grasps_per_object=config["grasps_per_object"],
-                     seed=config["seed"], engine=EngineConfig(num_points=engine["num_points"]),
-                     limit_objects=config["limit_objects"], progress=False)  # fmt: skip
+    cfg = config_of_run(json.loads((args.runs[0] / "results.json").read_text())["config"])
     objects = {o.name: o for o in resolve_objects(cfg)}
     trees = {name: cKDTree(o.mesh.points) for name, o in objects.items()}
     touch_m = args.touch_mm / 1000
@@ -136,10 +132,7 @@ def main(args: Args) -> None:
     if args.with_gt:
         for obj in objects.values():
             if obj.gt is not None:  # the evaluation's seeded subset of up to K GT grasps (RowContext.gt)
-                m = len(obj.gt["transl"])
-                rng = np.random.default_rng(object_seed(cfg.seed, obj.name))
-                k = cfg.grasps_per_object
-                idx = np.arange(m) if m <= k else np.sort(rng.choice(m, k, replace=False))
+                idx = gt_subset(len(obj.gt["transl"]), cfg.grasps_per_object, object_seed(cfg.seed, obj.name))
                 params = HandParams.from_numpy(*(obj.gt[n][idx] for n in ("global_orient", "hand_pose", "transl")))
                 groups.setdefault("GT grasps", []).extend(measure(obj.name, params))
     print(f"touch: signed distance < {args.touch_mm} mm; shallow: under {args.shallow_cm3} cm³\n")

@@ -111,11 +111,16 @@ def resolve_objects(cfg: EvalConfig) -> list[EvalObject]:
     return out
 
 
-def objects_of_run(config: Mapping[str, Any]) -> dict[str, ObjectMesh]:
-    """The objects of a finished evaluation, by name, rebuilt from its ``results.json`` ``"config"``: the same
-    objects, seed, point count and object limit (the bundled catalog and grasp shards, not the paths it recorded)."""
+def config_of_run(config: Mapping[str, Any]) -> EvalConfig:
+    """The settings that choose a finished evaluation's objects, rebuilt from its ``results.json`` ``"config"``: the
+    same objects, grasps per object, seed, point count and object limit (the bundled catalog and grasp shards, not
+    the paths it recorded)."""
     engine = config.get("engine", config)  # results.json nests the engine settings since the evaluation package
-    cfg = EvalConfig(objects=tuple(config["objects"]), grasps_per_object=config["grasps_per_object"],
-                     seed=config["seed"], engine=EngineConfig(num_points=engine["num_points"]),
-                     limit_objects=config["limit_objects"], progress=False)  # fmt: skip
-    return {o.name: o.mesh for o in resolve_objects(cfg)}
+    return EvalConfig(objects=tuple(config["objects"]), grasps_per_object=config["grasps_per_object"],
+                      seed=config["seed"], engine=EngineConfig(num_points=engine["num_points"]),
+                      limit_objects=config["limit_objects"], progress=False)  # fmt: skip
+
+
+def objects_of_run(config: Mapping[str, Any]) -> dict[str, ObjectMesh]:
+    """The objects of a finished evaluation, by name (see :func:`config_of_run`)."""
+    return {o.name: o.mesh for o in resolve_objects(config_of_run(config))}

@@ -47,6 +47,14 @@ def object_seed(seed: int, name: str) -> int:
     return int.from_bytes(hashlib.sha256(f"eval:{seed}:{name}".encode()).digest()[:4], "little")
 
 
+def gt_subset(num_gt: int, k: int, seed: int) -> np.ndarray:
+    """Indices of the GT grasps an object's GT rows use: all of them when there are at most ``k``, else a sorted
+    random choice of ``k`` seeded by the object's seed (:func:`object_seed`)."""
+    if num_gt <= k:
+        return np.arange(num_gt)
+    return np.sort(np.random.default_rng(seed).choice(num_gt, k, replace=False))
+
+
 class RowContext:
     """The shared stages of every row of one object, each computed on first use."""
 
@@ -83,9 +91,7 @@ class RowContext:
         """Up to K GT grasps of the object (a seeded subset when it has more); None without GT grasps."""
         if self.obj.gt is None:
             return None
-        m = len(self.obj.gt["transl"])
-        rng = np.random.default_rng(self.seed)
-        idx = np.arange(m) if m <= self.k else np.sort(rng.choice(m, self.k, replace=False))
+        idx = gt_subset(len(self.obj.gt["transl"]), self.k, self.seed)
         return HandParams.from_numpy(*(self.obj.gt[n][idx] for n in ("global_orient", "hand_pose", "transl")))
 
     @functools.cached_property

@@ -15,7 +15,7 @@ count as outside.
 from __future__ import annotations
 
 import torch
-from jaxtyping import Float
+from jaxtyping import Bool, Float
 from torch import Tensor
 
 from c2g_core.geometry.nn import gather_points, nearest_points
@@ -24,6 +24,21 @@ DEFAULT_CUTOFF_M = 0.03
 """Vertices farther than this from every object point count as outside: so far from the surface the nearest point's
 normal says little about the side, and a hand 3 cm inside an object is not a near miss to correct."""
 
+
+
+def vertex_signed_distance(
+    points: Float[Tensor, "batch num_points 3"],
+    normals: Float[Tensor, "batch num_points 3"],
+    hand_verts: Float[Tensor, "batch num_verts 3"],
+    cutoff_m: float = DEFAULT_CUTOFF_M,
+) -> tuple[Float[Tensor, "batch num_verts"], Bool[Tensor, "batch num_verts"]]:
+    """Each vertex's signed distance ``(v - p) · n`` to its nearest object point ``p`` and that point's outward
+    normal ``n`` (metres, negative inside; differentiable w.r.t. the vertices), and whether ``p`` is within
+    ``cutoff_m`` (where it is not, the signed value says nothing)."""
+    verts, pts = hand_verts.float(), points.float().detach()
+    nearest = nearest_points(verts, pts, max_distance=cutoff_m)
+    p, n = gather_points(pts, nearest.idx), gather_points(normals.float().detach(), nearest.idx)
+    return ((verts - p) * n).sum(-1), torch.isfinite(nearest.dists)
 
 def hand_depth_loss(
     points: Float[Tensor, "batch num_points 3"],
@@ -42,8 +57,6 @@ def hand_depth_loss(
     Returns:
         Per-sample loss, differentiable w.r.t. the hand vertices.
     """
-    verts, pts = hand_verts.float(), points.float().detach()
-    nearest = nearest_points(verts, pts, max_distance=cutoff_m)
-    p, n = gather_points(pts, nearest.idx), gather_points(normals.float().detach(), nearest.idx)
-    depth = torch.relu(-((verts - p) * n).sum(-1))
-    return torch.where(torch.isfinite(nearest.dists), depth, torch.zeros_like(depth)).sum(-1)
+    signed, near = vertex_signed_distance(points, normals, hand_verts, cutoff_m)
+    depth = torch.relu(-signed)
+    return torch.where(near, depth, torch.zeros_like(depth)).sum(-1)

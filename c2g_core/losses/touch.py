@@ -20,7 +20,7 @@ import torch
 from jaxtyping import Float, Int
 from torch import Tensor
 
-from c2g_core.geometry.nn import gather_points, nearest_points
+from c2g_core.losses.hand_depth import vertex_signed_distance
 
 DEFAULT_TOUCH_M = 0.002
 """A part touches when one of its vertices is closer to the surface than this (or inside)."""
@@ -38,12 +38,9 @@ def part_gaps(
 ) -> Float[Tensor, "batch num_parts"]:
     """Least signed distance (metres, negative inside) of each part's vertices to the object; ``cutoff_m`` for a
     part with no vertex within ``cutoff_m`` of an object point. Differentiable w.r.t. the hand vertices."""
-    verts, pts = hand_verts.float(), points.float().detach()
-    nearest = nearest_points(verts, pts, max_distance=cutoff_m)
-    p, n = gather_points(pts, nearest.idx), gather_points(normals.float().detach(), nearest.idx)
-    signed = ((verts - p) * n).sum(-1)
-    signed = torch.where(torch.isfinite(nearest.dists), signed, torch.full_like(signed, cutoff_m))
+    signed, near = vertex_signed_distance(points, normals, hand_verts, cutoff_m)
     far = torch.full_like(signed, cutoff_m)
+    signed = torch.where(near, signed, far)
     return torch.stack([torch.where(parts == k, signed, far).amin(-1) for k in range(num_parts)], dim=-1)
 
 
