@@ -103,6 +103,22 @@ class NeighbourList:
             self._built_at[rebuild] = self._calls
         return self._answer(ref)
 
+    def subset(self, rows: Tensor) -> NeighbourList:
+        """These lists for the batch elements ``rows`` only, in that order, kept as they are (no rebuild)."""
+        keep = rows.tolist()
+        out = NeighbourList(self.query[rows], self.cutoff_m, self.skin_m)
+        out.rebuilds, out.fresh_answers, out._calls = self.rebuilds, self.fresh_answers, self._calls
+        if self._ref0 is None:
+            return out
+        n, m = self._ref0.shape[1], self.query.shape[1]
+        out._ref0 = self._ref0[rows].clone()
+        for new, old in enumerate(keep):  # the pairs' flat indices move with their element
+            q_xyz, q_global, r_global, active = self._lists[old]
+            shift = new - old
+            out._lists[new] = (q_xyz, q_global + shift * m, r_global + shift * n, active + shift * m)
+        out._built_at, out._fresh_until = self._built_at[keep].copy(), self._fresh_until[keep].copy()
+        return out
+
     # ---------------------------------------------------------------------------------------------- internals
     def _rebuild(self, stale: list[int], ref_d: Tensor) -> None:
         assert self._ref0 is not None and self._query64 is not None and self._query_flat64 is not None

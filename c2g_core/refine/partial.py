@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 from collections.abc import Callable
 from typing import Literal
 
@@ -99,6 +100,15 @@ class RefineConfig:
     False: search afresh at every step."""
     skin_m: float = DEFAULT_SKIN_M
     """How far (metres) the hand may move before a grasp's neighbour lists are rebuilt."""
+    settle_stop: bool = True
+    """Stop refining a grasp once it has settled: when no vertex of its hand moved more than `settle_m` over the last
+    `settle_window` steps, its parameters are final and it leaves the batch, so the steps left cost less. The val
+    pipeline's figures do not move (docs/performance.md, "Stopping the grasps that have settled"); False runs every
+    grasp for all `steps`, as the paper does."""
+    settle_window: int = 10
+    """Steps between two settle checks, the span the hands' movement is measured over."""
+    settle_m: float = 1e-4
+    """Largest vertex movement (metres) over `settle_window` steps that counts as settled."""
 
 
 def refine_preset(name: str) -> RefineConfig:
@@ -217,6 +227,134 @@ def _weighted(terms: dict[str, Tensor], cfg: RefineConfig) -> Tensor:
     return total + cfg.w_grip * terms["grip"] if cfg.w_grip > 0 else total
 
 
+@dataclasses.dataclass
+class _Active:
+    """The grasps still being refined: their global indices ``ids`` and every per-grasp tensor the steps need."""
+
+    ids: Tensor  # (A,) long, indices into the caller's batch
+    init: list[Tensor]  # θ0: global_orient, hand_pose, transl
+    masks: list[Tensor]  # the optimised entries of each
+    free: list[Tensor]  # the optimised parameters (leaves)
+    last_good: list[Tensor]  # the last finite values
+    diverged: Tensor  # (A,) bool
+    points: Tensor
+    contact: Tensor
+    normals: Tensor | None
+    v0: Tensor  # GraspNet's hand vertices (the touch term's reference)
+    searches: _Searches
+    opt: torch.optim.Adam
+
+    @classmethod
+    def start(cls, init: list[Tensor], masks: list[Tensor], points: Tensor, contact: Tensor, normals: Tensor | None,
+              v0: Tensor, cfg: RefineConfig, steps: int) -> _Active:  # fmt: skip
+        free = [p.clone().requires_grad_(True) for p in init]
+        searches = _Searches()
+        if cfg.neighbour_lists and steps:
+            pts = points.float()
+            searches = _Searches(NeighbourList(pts, cfg.interior_cutoff_m, cfg.skin_m),
+                                 NeighbourList(pts, contact_cutoff(), cfg.skin_m))  # fmt: skip
+        b = init[0].shape[0]
+        return cls(torch.arange(b, device=init[0].device), init, masks, free, [p.detach().clone() for p in init],
+                   torch.zeros(b, dtype=torch.bool, device=init[0].device), points, contact, normals, v0, searches,
+                   torch.optim.Adam(free, lr=cfg.lr))  # fmt: skip
+
+    def loss_terms(self, hand: HandModel, sdf: SdfGrid, cfg: RefineConfig, record: bool
+                   ) -> tuple[dict[str, Tensor], Tensor]:  # fmt: skip
+        return _loss_terms(hand, self.free, self.init, self.points, self.contact, sdf, cfg, record, self.normals,
+                           self.searches, self.v0)  # fmt: skip
+
+    def set_lr(self, lr: float) -> None:
+        for group in self.opt.param_groups:
+            group["lr"] = lr
+
+    def step(self, loss: Tensor, step: int) -> None:
+        """One Adam step on the free entries; frozen entries and diverged grasps keep their values exactly."""
+        self.opt.zero_grad(set_to_none=False)
+        finite = torch.isfinite(loss)
+        torch.where(finite & ~self.diverged, loss, torch.zeros_like(loss)).sum().backward()
+        with torch.no_grad():
+            for p, m in zip(self.free, self.masks):
+                p.grad.mul_(m & ~self.diverged[:, None])
+                p.grad.nan_to_num_(0.0, 0.0, 0.0)
+        self.opt.step()
+        with torch.no_grad():
+            bad = ~finite.clone()
+            for p, p0, m in zip(self.free, self.init, self.masks):
+                p.copy_(torch.where(m, p, p0))  # frozen blocks keep their exact values
+                bad |= ~torch.isfinite(p).all(1)
+            if bad.any():
+                log.warning("refinement diverged for %d grasp(s) at step %d: reset", int(bad.sum()), step)
+                self.diverged |= bad
+            for p, good in zip(self.free, self.last_good):
+                p.copy_(torch.where(self.diverged[:, None], good, p))
+                good.copy_(p)
+
+    def write_back(self, final: list[Tensor], diverged: Tensor, rows: Tensor) -> None:
+        """Copy the parameters and divergence flags of the active ``rows`` (a mask) into the caller's batch."""
+        ids = self.ids[rows]
+        for f, p in zip(final, self.free):
+            f[ids] = p.detach()[rows]
+        diverged[ids] = self.diverged[rows]
+
+    def without(self, leaving: Tensor) -> _Active:
+        """The grasps that stay (``leaving`` is a mask), with their Adam moments and neighbour lists as they are."""
+        keep = torch.nonzero(~leaving).squeeze(1)
+        free = [p.detach()[keep].clone().requires_grad_(True) for p in self.free]
+        opt = torch.optim.Adam(free, lr=self.opt.param_groups[0]["lr"])
+        for old, new in zip(self.free, free):
+            state = self.opt.state.get(old)
+            if state:
+                opt.state[new] = {k: v if k == "step" else v[keep].clone() for k, v in state.items()}
+        searches = _Searches(*(None if s is None else s.subset(keep) for s in (self.searches.interior,
+                                                                                self.searches.contact)))  # fmt: skip
+        return _Active(self.ids[keep], [p[keep] for p in self.init], [m[keep] for m in self.masks], free,
+                       [g[keep].clone() for g in self.last_good], self.diverged[keep], self.points[keep],
+                       self.contact[keep], None if self.normals is None else self.normals[keep], self.v0[keep],
+                       searches, opt)  # fmt: skip
+
+
+class _Recorder:
+    """The per-step trajectory of every grasp of the batch; a grasp that left the batch repeats its last values."""
+
+    def __init__(self, hand: HandModel, sdf: SdfGrid, cfg: RefineConfig, blocks: Tensor, points: Tensor) -> None:
+        self.hand, self.sdf, self.cfg, self.blocks, self.points = hand, sdf, cfg, blocks, points
+        b = blocks.shape[0]
+        self._last = {k: np.zeros((b, len(PART_NAMES)), dtype=np.int64) for k in ("counts", "inside")}
+        self._last["depth"] = np.zeros((b, len(PART_NAMES)), dtype=np.float32)
+        self._last["total"] = np.zeros(b, dtype=np.float32)
+        self.rows: dict[str, list[np.ndarray]] = {k: [] for k in ("go", "hp", "tr", "counts", "depth", "inside")}
+        self.losses: dict[str, list[np.ndarray]] = {}
+
+    def add(self, ids: Tensor, params: list[Tensor], verts: Tensor, terms: dict[str, Tensor], total: Tensor) -> None:
+        pen = part_penetration(verts, self.hand.parts, self.sdf, self.cfg.inside_margin_m)
+        rows = ids.cpu().numpy()
+        inside = points_inside_per_part(self.points[ids], verts, self.hand, self.cfg.interior_cutoff_m)
+        for key, value in (("counts", pen.counts), ("depth", pen.depth_m), ("inside", inside), ("total", total)):
+            self._last[key] = self._last[key].copy()
+            self._last[key][rows] = _numpy(value)
+        for key, value in zip(("go", "hp", "tr"), params):
+            self.rows[key].append(_numpy(value))
+        for key in ("counts", "depth", "inside"):
+            self.rows[key].append(self._last[key])
+        for name, value in terms.items():
+            self.losses.setdefault(name, []).append(_numpy(value))
+        self.losses.setdefault("total", []).append(self._last["total"])
+
+    def trajectory(self, steps: int) -> RefineTrajectory:
+        """The recorded steps, the last repeated up to ``steps`` where every grasp settled before."""
+
+        def stacked(values: list[np.ndarray]) -> np.ndarray:
+            return np.stack(values + [values[-1]] * (steps + 1 - len(values)))
+
+        return RefineTrajectory(
+            global_orient=stacked(self.rows["go"]), hand_pose=stacked(self.rows["hp"]),
+            transl=stacked(self.rows["tr"]), part_counts=stacked(self.rows["counts"]),
+            part_depth_m=stacked(self.rows["depth"]), part_points_inside=stacked(self.rows["inside"]),
+            active_blocks=np.repeat(_numpy(self.blocks)[None], steps + 1, axis=0),
+            losses={k: stacked(v) for k, v in self.losses.items()},
+        )  # fmt: skip
+
+
 def refine_grasp(
     hand: HandModel,
     params: HandParams,
@@ -263,77 +401,49 @@ def refine_grasp(
     else:
         raise ValueError(f"unknown refinement mode {cfg.mode!r}; use 'pap', 'global' or 'none'")
     m_go, m_tr, m_hp = parameter_masks(blocks)
-    masks = [m_go, m_hp, m_tr]
-    free = [p.clone().requires_grad_(True) for p in init]
-    last_good = [p.detach().clone() for p in init]
-    diverged = torch.zeros(b, dtype=torch.bool, device=device)
     steps = cfg.steps if cfg.mode != "none" and bool(blocks.any()) else 0
-    opt = torch.optim.Adam(free, lr=cfg.lr) if steps else None
     if cfg.lr_schedule not in ("constant", "cosine"):
         raise ValueError(f"unknown lr_schedule {cfg.lr_schedule!r}; use 'constant' or 'cosine'")
-    schedule = (torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=steps)
-                if opt is not None and cfg.lr_schedule == "cosine" else None)  # fmt: skip
+    if cfg.settle_window < 1:
+        raise ValueError(f"settle_window must be >= 1, got {cfg.settle_window}")
+    # The grasps still being refined (all of them unless cfg.settle_stop) and everything per grasp they need.
+    run = _Active.start(init, [m_go, m_hp, m_tr], points, contact, normals, v0, cfg, steps)
+    final = [p.detach().clone() for p in init]  # every grasp's parameters, written back as grasps leave the batch
+    diverged = torch.zeros(b, dtype=torch.bool, device=device)
+    recorder = _Recorder(hand, sdf, cfg, blocks, points) if record else None
+    shown: dict[str, Tensor] = {}  # every grasp's latest loss terms (a grasp that left keeps its last ones)
 
-    searches = _Searches()
-    if cfg.neighbour_lists and steps:
-        pts = points.float()
-        searches = _Searches(NeighbourList(pts, cfg.interior_cutoff_m, cfg.skin_m),
-                             NeighbourList(pts, contact_cutoff(), cfg.skin_m))  # fmt: skip
-    rec: dict[str, list] = {k: [] for k in ("go", "hp", "tr", "counts", "depth", "inside", "blocks")}
-    rec_losses: dict[str, list[np.ndarray]] = {}
-
-    def _record(terms: dict[str, Tensor], verts: Tensor) -> None:
-        if not record:
+    def _observe(step: int, terms: dict[str, Tensor], verts: Tensor) -> None:
+        if recorder is None and on_step is None:
             return
-        pen = part_penetration(verts.detach(), parts, sdf, cfg.inside_margin_m)
-        for key, value in zip(("go", "hp", "tr"), free):
-            rec[key].append(_numpy(value))
-        rec["counts"].append(_numpy(pen.counts))
-        rec["depth"].append(_numpy(pen.depth_m))
-        rec["inside"].append(_numpy(points_inside_per_part(points, verts.detach(), hand, cfg.interior_cutoff_m)))
-        rec["blocks"].append(_numpy(blocks))
         for name, value in terms.items():
-            rec_losses.setdefault(name, []).append(_numpy(value))
-        rec_losses.setdefault("total", []).append(_numpy(_weighted(terms, cfg)))
+            full = shown.get(name, torch.zeros(b, dtype=value.dtype, device=device))
+            shown[name] = full.index_copy(0, run.ids, value.detach())
+        params_now = [f.index_copy(0, run.ids, p.detach()) for f, p in zip(final, run.free)]
+        if recorder is not None:
+            recorder.add(run.ids, params_now, verts.detach(), shown, _weighted(terms, cfg).detach())
+        if on_step is not None and step > 0:
+            on_step(step, HandParams(*params_now), dict(shown))
 
-    terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record, normals, searches, v0)
-    _record(terms, verts)
+    terms, verts = run.loss_terms(hand, sdf, cfg, record)
+    _observe(0, terms, verts)
+    settled_at = verts.detach()
     for step in range(steps):
-        assert opt is not None
-        opt.zero_grad(set_to_none=False)
-        loss = _weighted(terms, cfg)
-        finite = torch.isfinite(loss)
-        torch.where(finite & ~diverged, loss, torch.zeros_like(loss)).sum().backward()
-        with torch.no_grad():
-            for p, m in zip(free, masks):
-                p.grad.mul_(m & ~diverged[:, None])
-                p.grad.nan_to_num_(0.0, 0.0, 0.0)
-        opt.step()
-        if schedule is not None:
-            schedule.step()
-        with torch.no_grad():
-            bad = ~finite.clone()
-            for p, p0, m in zip(free, init, masks):
-                p.copy_(torch.where(m, p, p0))  # frozen blocks keep their exact values
-                bad |= ~torch.isfinite(p).all(1)
-            if bad.any():
-                log.warning("refinement diverged for %d grasp(s) at step %d: reset", int(bad.sum()), step)
-                diverged |= bad
-            for p, good in zip(free, last_good):
-                p.copy_(torch.where(diverged[:, None], good, p))
-                good.copy_(p)
-        terms, verts = _loss_terms(hand, free, init, points, contact, sdf, cfg, record, normals, searches, v0)
-        _record(terms, verts)
-        if on_step is not None:
-            on_step(step + 1, HandParams(*(free[i].detach() for i in (0, 1, 2))), {k: v.detach() for k, v in
-                                                                                     terms.items()})
-    out = HandParams(global_orient=free[0].detach(), hand_pose=free[1].detach(), transl=free[2].detach())
-    traj = None
-    if record:
-        traj = RefineTrajectory(
-            global_orient=np.stack(rec["go"]), hand_pose=np.stack(rec["hp"]), transl=np.stack(rec["tr"]),
-            part_counts=np.stack(rec["counts"]), part_depth_m=np.stack(rec["depth"]),
-            part_points_inside=np.stack(rec["inside"]),
-            active_blocks=np.stack(rec["blocks"]), losses={k: np.stack(v) for k, v in rec_losses.items()},
-        )  # fmt: skip
+        if cfg.lr_schedule == "cosine":  # from lr down to 0 over `steps`
+            run.set_lr(cfg.lr * 0.5 * (1.0 + math.cos(math.pi * step / steps)))
+        run.step(_weighted(terms, cfg), step)
+        terms, verts = run.loss_terms(hand, sdf, cfg, record)
+        _observe(step + 1, terms, verts)
+        if cfg.settle_stop and (step + 1) % cfg.settle_window == 0 and step + 1 < steps:
+            settled = (verts.detach() - settled_at).norm(dim=-1).amax(dim=1) <= cfg.settle_m
+            if bool(settled.all()):
+                break
+            if bool(settled.any()):
+                run.write_back(final, diverged, settled)
+                run = run.without(settled)
+                terms, verts = run.loss_terms(hand, sdf, cfg, record)
+            settled_at = verts.detach()
+    run.write_back(final, diverged, torch.ones(len(run.ids), dtype=torch.bool, device=device))
+    out = HandParams(global_orient=final[0], hand_pose=final[1], transl=final[2])
+    traj = recorder.trajectory(steps) if recorder is not None else None
     return RefineResult(params=out, active_blocks=blocks, diverged=diverged, trajectory=traj)

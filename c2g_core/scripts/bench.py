@@ -72,6 +72,8 @@ class BenchConfig:
     """Grasp counts K of the generate item."""
     pap_grasps: int = 16
     """Grasps of the pap_batched item."""
+    refine: RefineConfig = RefineConfig()
+    """Refinement of the generate and pap_batched items (PAP, `--steps` steps; e.g. `--refine.no-settle-stop`)."""
     engine: Annotated[EngineConfig, tyro.conf.arg(name="")] = EngineConfig()
     """Weights and hand (random cpu-preset networks when the weights are absent)."""
 
@@ -221,9 +223,10 @@ def bench_generate(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
     ks, steps = ((1, 2), 2) if cfg.quick else (cfg.ks, cfg.steps)
     engine.synthesize(obj, k=1, seed=0, mode="pap", steps=2, candidates=1)  # warm: object cache, lazy imports
     out: dict[str, Any] = {"steps": steps, "target": "K = 16 <= 3 s median; per-grasp cost falls with K"}
+    paper = SamplingConfig(candidates=1, refine=cfg.refine)
     for k in ks:
         reps = 1 if cfg.quick or k >= 64 else 3
-        times = time_calls(lambda k=k: engine.synthesize(obj, k=k, seed=1, mode="pap", steps=steps, candidates=1),
+        times = time_calls(lambda k=k: engine.synthesize(obj, paper, k=k, seed=1, mode="pap", steps=steps),
                            reps, warmup=0)  # fmt: skip
         out[f"K={k}"] = {**_stats(times), "per_grasp_s": statistics.median(times) / k,
                          "per_step_s": statistics.median(times) / max(1, steps)}
@@ -264,7 +267,7 @@ def bench_pap_batched(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict
     k, steps = (2, 2) if cfg.quick else (cfg.pap_grasps, cfg.steps)
     contact = engine.decode_contact(obj, engine.sample_latents(k, seed=2))
     pred = engine.predict_grasp(obj, contact)
-    lists = RefineConfig(mode="pap", steps=steps)  # the default: neighbour lists
+    lists = dataclasses.replace(cfg.refine, mode="pap", steps=steps)  # the default: neighbour lists
     fresh = dataclasses.replace(lists, neighbour_lists=False)
 
     def one(i: int, cfg_: RefineConfig) -> HandParams:

@@ -59,6 +59,31 @@ def test_only_the_elements_that_moved_are_rebuilt() -> None:
     assert torch.equal(got.idx, nearest_points(query, moved, max_distance=0.03).idx)
 
 
+def test_a_subset_keeps_its_lists_and_answers_exactly() -> None:
+    """Dropping batch elements (refinement's settled grasps) keeps the others' lists: no rebuild, same answers,
+    including for an element being searched afresh as a fast mover."""
+    query = 0.06 * torch.randn(3, 300, 3, generator=torch.Generator().manual_seed(1))
+    refs = _walk(12, 0.003)
+    lists = NeighbourList(query, 0.02, skin_m=0.002)
+    for ref in refs[:6]:
+        lists.nearest(ref)
+    rows = torch.tensor([2, 0])
+    sub = lists.subset(rows)
+    assert sub.rebuilds == lists.rebuilds and torch.equal(sub.query, query[rows])
+    for ref in refs[6:]:
+        before = sub.rebuilds
+        got = sub.nearest(ref[rows])
+        want = nearest_points(query[rows], ref[rows], max_distance=0.02)
+        assert torch.equal(got.idx, want.idx) and torch.equal(torch.isinf(got.dists), torch.isinf(want.dists))
+        assert sub.rebuilds - before <= 2
+    still = NeighbourList(query, 0.02, skin_m=0.002)
+    ref = refs[0]
+    still.nearest(ref)
+    sub = still.subset(torch.tensor([1]))
+    sub.nearest(ref[1:2])
+    assert sub.rebuilds == still.rebuilds  # the kept element's lists were not rebuilt
+
+
 def test_rejects_a_non_positive_skin() -> None:
     with pytest.raises(ValueError, match="skin_m"):
         NeighbourList(torch.zeros(1, 4, 3), 0.01, skin_m=0.0)

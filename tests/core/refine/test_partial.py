@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 import torch
 
@@ -145,7 +146,7 @@ def test_touch_term_keeps_the_touching_part_on_the_surface(scene) -> None:
 @pytest.mark.parametrize("mode", ["pap", "global"])
 def test_neighbour_lists_give_the_fresh_search_result(scene, mode: str, monkeypatch) -> None:
     hand, sdf, points, params, contact = scene
-    cfg = RefineConfig(steps=40, mode=mode, neighbour_lists=True)
+    cfg = RefineConfig(steps=40, mode=mode, neighbour_lists=True, settle_stop=False)  # every step, both ways
     calls: list[int] = []
     answer = NeighbourList.nearest
     monkeypatch.setattr(NeighbourList, "nearest", lambda self, ref: calls.append(1) or answer(self, ref))
@@ -179,3 +180,46 @@ def test_cosine_schedule_settles_the_hand_and_constant_does_not(scene) -> None:
     # an unknown schedule is refused (by the ValueError, or first by the test run's runtime type checks)
     with pytest.raises((ValueError, TypeError), match="lr_schedule|linear"):
         refine_grasp(hand, params, points, contact, sdf, RefineConfig(steps=1, lr_schedule="linear"))  # type: ignore[arg-type]
+
+
+def test_settled_grasps_leave_the_batch_and_the_others_refine_as_before(scene, monkeypatch) -> None:
+    """With settle_stop, a grasp whose hand stopped moving leaves the batch (the losses run on fewer grasps from
+    then on), and the others refine exactly as without the stop (a bound of 0: only a hand that did not move at all
+    leaves, here the far one, which has nothing to refine)."""
+    import c2g_core.refine.partial as partial
+
+    hand, sdf, points, params, contact = scene
+    far = HandParams(params.global_orient, params.hand_pose, params.transl + torch.tensor([0.2, 0.0, 0.0]))
+    both = HandParams(*(torch.cat([getattr(params, n), getattr(far, n)]) for n in ("global_orient", "hand_pose",
+                                                                                  "transl")))  # fmt: skip
+    cfg = RefineConfig(steps=30, settle_window=5, settle_m=0.0)
+    sizes: list[int] = []
+    terms = partial._loss_terms
+    monkeypatch.setattr(partial, "_loss_terms", lambda *a: sizes.append(a[1][0].shape[0]) or terms(*a))
+    runs = {stop: refine_grasp(hand, both, points.expand(2, -1, -1), contact.expand(2, -1), sdf,
+                               dataclasses.replace(cfg, settle_stop=stop), record=True) for stop in (False, True)}
+    assert sizes[:31] == [2] * 31  # without the stop: 31 evaluations of both grasps
+    stopped = sizes[31:]
+    assert stopped[:6] == [2] * 6 and set(stopped[6:]) == {1}  # the far hand (nothing to refine) left at step 5
+    for name in ("global_orient", "hand_pose", "transl"):
+        torch.testing.assert_close(getattr(runs[True].params, name), getattr(runs[False].params, name), rtol=0,
+                                   atol=1e-6)  # fmt: skip
+        assert torch.equal(getattr(runs[True].params, name)[1], getattr(far, name)[0])
+    a, b = runs[True].trajectory, runs[False].trajectory
+    assert a is not None and b is not None and a.num_steps == b.num_steps == 30
+    np.testing.assert_allclose(a.transl, b.transl, atol=1e-6)
+    np.testing.assert_array_equal(a.part_counts, b.part_counts)
+    np.testing.assert_allclose(a.losses["total"], b.losses["total"], rtol=1e-5, atol=1e-7)
+
+
+def test_when_every_grasp_settles_the_refinement_ends_early(scene) -> None:
+    hand, sdf, points, params, contact = scene
+    steps: list[int] = []
+    res = refine_grasp(hand, params, points, contact, sdf, RefineConfig(steps=40, settle_stop=True, settle_window=4,
+                       settle_m=1.0), record=True, on_step=lambda i, p, t: steps.append(i))  # fmt: skip
+    assert steps == [1, 2, 3, 4]  # a 1 m bound: settled at the first check
+    assert res.trajectory is not None and res.trajectory.num_steps == 40  # the last state repeated
+    np.testing.assert_array_equal(res.trajectory.transl[4], res.trajectory.transl[-1])
+    torch.testing.assert_close(res.params.transl, torch.as_tensor(res.trajectory.transl[4]))
+    with pytest.raises((ValueError, TypeError), match="settle_window"):
+        refine_grasp(hand, params, points, contact, sdf, RefineConfig(steps=1, settle_window=0))
