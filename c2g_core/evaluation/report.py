@@ -93,8 +93,14 @@ def format_rows(rows: dict[str, dict[str, float]]) -> str:
 
 def _refine_summary(cfg: dict) -> str:
     r = cfg["refine"]
+    extra = "".join(f" + {r[key]:g}·{name}" for key, name in (("w_hand_sdf", "hand-in-object"), ("w_grip", "grip"),
+                                                             ("w_touch", "touch")) if r.get(key, 0) > 0)  # fmt: skip
+    how = [f"{r['lr_schedule']} learning rate"] if r.get("lr_schedule", "constant") != "constant" else []
+    if r.get("settle_stop"):
+        how.append(f"a grasp stops once its hand moved ≤ {1e3 * r['settle_m']:g} mm in {r['settle_window']} steps")
     return (f"{r['steps']} Adam steps, lr {r['lr']:g}, weights {r['w_cst']:g}·L_cst ({r['consistency_reduction']} over "
-            f"points) + {r['w_ptr']:g}·L_ptr + {r['w_reg']:g}·‖θ − θ0‖")  # fmt: skip
+            f"points) + {r['w_ptr']:g}·L_ptr + {r['w_reg']:g}·‖θ − θ0‖{extra}"
+            + "".join(f"; {h}" for h in how))  # fmt: skip
 
 
 def write_table(path: Path, results: dict) -> None:

@@ -263,3 +263,19 @@ def test_split_objects_take_gt_from_shards(tmp_path) -> None:
     assert [o.name for o in objs][0] == first and len(objs) == 2
     assert objs[0].gt is not None and len(objs[0].gt["transl"]) == 2 and objs[1].gt is None
     np.testing.assert_allclose(objs[0].gt["hand_pose"], cols["hand_pose"][:2])
+
+
+def test_the_table_names_every_refinement_setting_outside_the_paper() -> None:
+    from c2g_core.evaluation.report import _refine_summary
+    from c2g_core.refine import RefineConfig
+
+    paper = _refine_summary({"refine": dataclasses.asdict(RefineConfig(settle_stop=False))})
+    assert paper == "200 Adam steps, lr 0.002, weights 0.1·L_cst (mean over points) + 2·L_ptr + 0.2·‖θ − θ0‖"
+    touch = _refine_summary({"refine": dataclasses.asdict(RefineConfig(w_touch=2, w_hand_sdf=0.4,
+                                                                       lr_schedule="cosine"))})  # fmt: skip
+    assert touch.startswith(paper + " + 0.4·hand-in-object + 2·touch; cosine learning rate")
+    assert touch.endswith("a grasp stops once its hand moved ≤ 0.1 mm in 10 steps")
+    old = dataclasses.asdict(RefineConfig())
+    for key in ("settle_stop", "settle_m", "settle_window", "lr_schedule", "w_touch"):
+        del old[key]  # a results.json written before these settings existed
+    assert _refine_summary({"refine": old}) == paper
