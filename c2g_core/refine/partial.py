@@ -60,7 +60,8 @@ class RefineConfig:
     docs/results.md, "Refinement settings")."""
     lr_schedule: Literal["constant", "cosine"] = "constant"
     """'constant' (the paper's and the official code's) or 'cosine': decay the learning rate to zero over `steps`,
-    so the hands settle instead of wandering at a constant step size (not measured on the val pipeline yet)."""
+    so the hands settle instead of wandering at a constant step size (val E-GSR −1.6 points, −3.6 … +0.3;
+    docs/performance.md, "Stopping the grasps that have settled")."""
     w_cst: float = 0.1
     """Weight of the contact-consistency loss ‖C′ − C″‖² (reduced over points by `consistency_reduction`)."""
     w_ptr: float = 2.0
