@@ -102,10 +102,10 @@ class RefineConfig:
     skin_m: float = DEFAULT_SKIN_M
     """How far (metres) the hand may move before a grasp's neighbour lists are rebuilt."""
     settle_stop: bool = True
-    """Stop refining a grasp once it has settled: when no vertex of its hand moved more than `settle_m` over the last
-    `settle_window` steps, its parameters are final and it leaves the batch, so the steps left cost less. The val
-    pipeline's figures do not move (docs/performance.md, "Stopping the grasps that have settled"); False runs every
-    grasp for all `steps`, as the paper does."""
+    """Stop refining a grasp once it has settled: when no vertex of its hand moved more than `settle_m` over the
+    last `settle_window` steps, its parameters are final and it leaves the batch, so the steps left cost less. The
+    val pipeline's figures do not move (docs/performance.md, "Stopping the grasps that have settled"); False runs
+    every grasp for all `steps`, as the paper does."""
     settle_window: int = 10
     """Steps between two settle checks, the span the hands' movement is measured over."""
     settle_m: float = 1e-4
