@@ -7,7 +7,8 @@ or over none. Frozen blocks keep their values exactly: their gradients are maske
 every step.
 
 Batching: the loss is summed over grasps and Adam is element-wise, so refining a batch gives the same result as
-refining each grasp alone.
+refining each grasp alone. With ``settle_stop`` a grasp whose hand has stopped moving leaves the batch; the grasps
+that stay keep their Adam moments and neighbour lists, so they refine exactly as they would in the full batch.
 """
 
 from __future__ import annotations
@@ -442,6 +443,7 @@ def refine_grasp(
             if bool(settled.any()):
                 run.write_back(final, diverged, settled)
                 run = run.without(settled)
+                # the next step's loss must hang off the new leaves, so it is evaluated again on the grasps left
                 terms, verts = run.loss_terms(hand, sdf, cfg, record)
             settled_at = verts.detach()
     run.write_back(final, diverged, torch.ones(len(run.ids), dtype=torch.bool, device=device))
