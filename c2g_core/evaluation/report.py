@@ -98,6 +98,8 @@ def _refine_summary(cfg: dict) -> str:
     how = [f"{r['lr_schedule']} learning rate"] if r.get("lr_schedule", "constant") != "constant" else []
     if r.get("settle_stop"):
         how.append(f"a grasp stops once its hand moved ≤ {1e3 * r['settle_m']:g} mm in {r['settle_window']} steps")
+        if r.get("clear_stop"):
+            how[-1] += f" or no object point was inside it for {r['settle_window']} steps"
     return (f"{r['steps']} Adam steps, lr {r['lr']:g}, weights {r['w_cst']:g}·L_cst ({r['consistency_reduction']} over "
             f"points) + {r['w_ptr']:g}·L_ptr + {r['w_reg']:g}·‖θ − θ0‖{extra}"
             + "".join(f"; {h}" for h in how))  # fmt: skip

@@ -111,6 +111,12 @@ class RefineConfig:
     """Steps between two settle checks, the span the hands' movement is measured over."""
     settle_m: float = 1e-4
     """Largest vertex movement (metres) over `settle_window` steps that counts as settled."""
+    clear_stop: bool = False
+    """With `settle_stop`, also stop a grasp once no object point was inside its hand (L_ptr = 0) at any step of
+    the last `settle_window`: the penetration it was refined for is gone. Without it, a hand PAP frees whole keeps
+    wandering at the constant learning rate until the last step. A quarter faster, but that wander brings the hands
+    back onto the object: val E-GSR −3.3 points (−5.3 … −1.5), so off by default (docs/performance.md, "Stopping the
+    grasps that are clear, tried")."""
 
 
 def refine_preset(name: str) -> RefineConfig:
@@ -430,14 +436,18 @@ def refine_grasp(
     terms, verts = run.loss_terms(hand, sdf, cfg, record)
     _observe(0, terms, verts)
     settled_at = verts.detach()
+    clear = terms["penetration"].detach() == 0  # no object point inside the hand at any step since the last check
     for step in range(steps):
         if cfg.lr_schedule == "cosine":  # from lr down to 0 over `steps`
             run.set_lr(cfg.lr * 0.5 * (1.0 + math.cos(math.pi * step / steps)))
         run.step(_weighted(terms, cfg), step)
         terms, verts = run.loss_terms(hand, sdf, cfg, record)
         _observe(step + 1, terms, verts)
+        clear &= terms["penetration"].detach() == 0
         if cfg.settle_stop and (step + 1) % cfg.settle_window == 0 and step + 1 < steps:
             settled = (verts.detach() - settled_at).norm(dim=-1).amax(dim=1) <= cfg.settle_m
+            if cfg.clear_stop:
+                settled |= clear
             if bool(settled.all()):
                 break
             if bool(settled.any()):
@@ -446,6 +456,7 @@ def refine_grasp(
                 # the next step's loss must hang off the new leaves, so it is evaluated again on the grasps left
                 terms, verts = run.loss_terms(hand, sdf, cfg, record)
             settled_at = verts.detach()
+            clear = terms["penetration"].detach() == 0
     run.write_back(final, diverged, torch.ones(len(run.ids), dtype=torch.bool, device=device))
     out = HandParams(global_orient=final[0], hand_pose=final[1], transl=final[2])
     traj = recorder.trajectory(steps) if recorder is not None else None

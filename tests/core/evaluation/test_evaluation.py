@@ -275,7 +275,9 @@ def test_the_table_names_every_refinement_setting_outside_the_paper() -> None:
                                                                        lr_schedule="cosine"))})  # fmt: skip
     assert touch.startswith(paper + " + 0.4·hand-in-object + 2·touch; cosine learning rate")
     assert touch.endswith("a grasp stops once its hand moved ≤ 0.1 mm in 10 steps")
+    clear = _refine_summary({"refine": dataclasses.asdict(RefineConfig(clear_stop=True))})
+    assert clear.endswith("in 10 steps or no object point was inside it for 10 steps")
     old = dataclasses.asdict(RefineConfig())
-    for key in ("settle_stop", "settle_m", "settle_window", "lr_schedule", "w_touch"):
+    for key in ("settle_stop", "settle_m", "settle_window", "clear_stop", "lr_schedule", "w_touch"):
         del old[key]  # a results.json written before these settings existed
     assert _refine_summary({"refine": old}) == paper

@@ -223,3 +223,23 @@ def test_when_every_grasp_settles_the_refinement_ends_early(scene) -> None:
     torch.testing.assert_close(res.params.transl, torch.as_tensor(res.trajectory.transl[4]))
     with pytest.raises((ValueError, TypeError), match="settle_window"):
         refine_grasp(hand, params, points, contact, sdf, RefineConfig(steps=1, settle_window=0))
+
+
+def test_clear_stop_ends_a_grasp_once_no_object_point_was_inside_its_hand_for_a_window(scene) -> None:
+    """With clear_stop, the grasp stops at the first check after `settle_window` steps in a row with L_ptr = 0,
+    where its parameters are the ones the run without a stop had at that step; without clear_stop it keeps going."""
+    hand, sdf, points, params, contact = scene
+    cfg = RefineConfig(steps=60, mode="global", settle_window=5, settle_m=0.0, clear_stop=True)
+    ref = refine_grasp(hand, params, points, contact, sdf, dataclasses.replace(cfg, settle_stop=False), record=True)
+    assert ref.trajectory is not None
+    pen = ref.trajectory.losses["penetration"][:, 0]
+    assert pen[0] > 0  # the index tip starts inside the ball
+    checks = [c for c in range(5, 60, 5) if (pen[c - 5 : c + 1] == 0).all()]
+    assert checks, "the penetration should resolve within the run"
+    for clear_stop, last in ((True, checks[0]), (False, 60)):
+        steps: list[int] = []
+        res = refine_grasp(hand, params, points, contact, sdf, dataclasses.replace(cfg, clear_stop=clear_stop),
+                           on_step=lambda i, p, t: steps.append(i))  # fmt: skip
+        assert steps[-1] == last
+        for name, traj in (("global_orient", ref.trajectory.global_orient), ("transl", ref.trajectory.transl)):
+            torch.testing.assert_close(getattr(res.params, name), torch.as_tensor(traj[last]), rtol=0, atol=1e-6)
