@@ -239,7 +239,7 @@ def test_clear_stop_ends_a_grasp_once_no_object_point_was_inside_its_hand_for_a_
     for clear_stop, last in ((True, checks[0]), (False, 60)):
         steps: list[int] = []
         res = refine_grasp(hand, params, points, contact, sdf, dataclasses.replace(cfg, clear_stop=clear_stop),
-                           on_step=lambda i, p, t: steps.append(i))  # fmt: skip
+                           on_step=lambda i, p, t, steps=steps: steps.append(i))  # fmt: skip
         assert steps[-1] == last
         for name, traj in (("global_orient", ref.trajectory.global_orient), ("transl", ref.trajectory.transl)):
             torch.testing.assert_close(getattr(res.params, name), torch.as_tensor(traj[last]), rtol=0, atol=1e-6)
