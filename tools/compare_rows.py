@@ -3,6 +3,11 @@
     python tools/compare_rows.py docs/results/test/results.json --a wo-pap --b pap --metric vol_cm3
     python tools/compare_rows.py OLD/results.json --against docs/results/test/results.json --a pap --metric success
     python tools/compare_rows.py docs/results/test_robust/results.json --a wo-pap --b pap --metric expected_success
+    python tools/compare_rows.py A/results.json --against B/results.json --also A1/results.json B1/results.json \
+        --a pap --metric expected_success
+
+``--also`` pools more pairs of files (the same two settings run again with another ``--seed``, say) into one
+comparison: the bootstrap still resamples objects, each with all its grasps from every pair.
 
 With ``--against``, row ``--a`` of the first file is compared with row ``--b`` (default: the same row) of the
 second, e.g. the same row under two sets of weights.
@@ -55,18 +60,24 @@ def main() -> None:
     ap.add_argument("--metric", default="vol_cm3",
                     help="per-grasp field (default: vol_cm3), or expected_success: the grasp's share of E-GSR "
                          "(its hold rate where vol < 5 cm³, else 0)")  # fmt: skip
+    ap.add_argument("--also", nargs=2, action="append", default=[], type=Path, metavar=("A", "B"),
+                    help="another pair of results.json (e.g. the same runs with another --seed) whose grasps are "
+                         "pooled with the first pair's, each object's grasps from all pairs in its bootstrap "
+                         "sample; repeatable")  # fmt: skip
     ap.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     args = ap.parse_args()
     args.b = args.b or (args.a if args.against else "pap")
     args.a, args.b = (row_names().get(k, k) for k in (args.a, args.b))  # row keys or the table's names
-    files = {"a": args.results, "b": args.against or args.results}
+    pairs_of_files = [(args.results, args.against or args.results), *(tuple(p) for p in args.also)]
     val, label = {}, {}
-    for side, key in (("a", args.a), ("b", args.b)):
-        grasps, key = _load(files[side], key)
-        label[side] = key
-        if key not in {g["row"] for g in grasps}:
-            raise SystemExit(f"{files[side]}: no row '{key}' (rows: {sorted({g['row'] for g in grasps})})")
-        val.update({(side, g["object"], g["index"]): _metric(g, args.metric) for g in grasps if g["row"] == key})
+    for n, files in enumerate(pairs_of_files):  # a grasp is (object, (pair of files, index))
+        for side, key, path in (("a", args.a, files[0]), ("b", args.b, files[1])):
+            grasps, key = _load(path, key)
+            label[side] = key
+            if key not in {g["row"] for g in grasps}:
+                raise SystemExit(f"{path}: no row '{key}' (rows: {sorted({g['row'] for g in grasps})})")
+            val.update({(side, g["object"], (n, g["index"])): _metric(g, args.metric) for g in grasps
+                        if g["row"] == key})  # fmt: skip
     pairs = sorted((o, i) for (r, o, i) in val if r == "a" and ("b", o, i) in val)
     a = np.array([val[("a", o, i)] for o, i in pairs])
     b = np.array([val[("b", o, i)] for o, i in pairs])
