@@ -37,6 +37,9 @@ from c2g_core.metrics.success import MAX_VOL_CM3
 def _metric(grasp: dict, name: str) -> float:
     if name == "expected_success":
         return float(grasp["hold_rate"]) if grasp["vol_cm3"] < MAX_VOL_CM3 else 0.0
+    if name not in grasp:
+        fields = sorted(k for k, v in grasp.items() if isinstance(v, (int, float)) and k != "index")
+        raise SystemExit(f"no per-grasp field '{name}'; use expected_success or one of {fields}")
     return float(grasp[name])
 
 
