@@ -414,6 +414,9 @@ def refine_grasp(
         raise ValueError(f"unknown lr_schedule {cfg.lr_schedule!r}; use 'constant' or 'cosine'")
     if cfg.settle_window < 1:
         raise ValueError(f"settle_window must be >= 1, got {cfg.settle_window}")
+    if cfg.clear_stop and not cfg.settle_stop:
+        raise ValueError("RefineConfig.clear_stop works through the settle checks: it needs settle_stop=True "
+                         "(drop --refine.no-settle-stop)")
     # The grasps still being refined (all of them unless cfg.settle_stop) and everything per grasp they need.
     run = _Active.start(init, [m_go, m_hp, m_tr], points, contact, normals, v0, cfg, steps)
     final = [p.detach().clone() for p in init]  # every grasp's parameters, written back as grasps leave the batch

@@ -230,7 +230,8 @@ def test_clear_stop_ends_a_grasp_once_no_object_point_was_inside_its_hand_for_a_
     where its parameters are the ones the run without a stop had at that step; without clear_stop it keeps going."""
     hand, sdf, points, params, contact = scene
     cfg = RefineConfig(steps=60, mode="global", settle_window=5, settle_m=0.0, clear_stop=True)
-    ref = refine_grasp(hand, params, points, contact, sdf, dataclasses.replace(cfg, settle_stop=False), record=True)
+    every_step = dataclasses.replace(cfg, settle_stop=False, clear_stop=False)
+    ref = refine_grasp(hand, params, points, contact, sdf, every_step, record=True)
     assert ref.trajectory is not None
     pen = ref.trajectory.losses["penetration"][:, 0]
     assert pen[0] > 0  # the index tip starts inside the ball
@@ -243,3 +244,5 @@ def test_clear_stop_ends_a_grasp_once_no_object_point_was_inside_its_hand_for_a_
         assert steps[-1] == last
         for name, traj in (("global_orient", ref.trajectory.global_orient), ("transl", ref.trajectory.transl)):
             torch.testing.assert_close(getattr(res.params, name), torch.as_tensor(traj[last]), rtol=0, atol=1e-6)
+    with pytest.raises(ValueError, match="settle_stop"):
+        refine_grasp(hand, params, points, contact, sdf, RefineConfig(steps=1, clear_stop=True, settle_stop=False))
