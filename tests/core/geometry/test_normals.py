@@ -49,3 +49,19 @@ def test_normals_point_outward_on_a_sphere() -> None:
     assert cos.min() > 0.99
     fn = face_normals(verts, faces)
     assert torch.allclose(fn.norm(dim=-1), torch.ones(1, len(faces)))
+
+
+def test_vertex_normals_sum_each_vertex_faces_in_the_order_of_a_per_mesh_scatter() -> None:
+    # Refinement's interior test reads the sign of these normals, so the faster vertex-major scatter must give the
+    # bit-identical sums of the plain (B, V, 3) scatter along dim 1, not merely close ones.
+    from c2g_core.hand.mano import default_hand
+
+    hand = default_hand()
+    faces = hand.faces.long()
+    gen = torch.Generator().manual_seed(1)
+    verts = hand.v_template.float()[None] + 0.01 * torch.randn(5, *hand.v_template.shape, generator=gen)
+    fn = face_normals(verts, faces, unit=False)
+    plain = torch.zeros_like(verts)
+    for k in range(3):
+        plain = plain.index_add(1, faces[:, k], fn)
+    assert torch.equal(vertex_normals(verts, faces), torch.nn.functional.normalize(plain, dim=-1, eps=1e-12))
