@@ -46,7 +46,7 @@ def vertex_normals(
     """
     fn = face_normals(verts, faces, unit=False)  # (B, F, 3), |fn| = 2 * area
     b, f, _ = fn.shape
-    # Scattered vertex-major, (V, B * 3): an index_add along the leading dimension is about 2.5x faster on the CPU
+    # Scattered vertex-major, (V, B * 3): an index_add along the leading dimension is several times faster on the CPU
     # than along dim 1 of (B, V, 3), and it adds each vertex's faces in the same order (bit-identical sums).
     fn_vm = fn.transpose(0, 1).reshape(f, b * 3)
     out = fn_vm.new_zeros(verts.shape[1], b * 3)
