@@ -12,11 +12,14 @@ penetration volume and its robust hold rate (``--robust-runs`` perturbed simulat
 ``shard`` writes the GT grasps whose pipeline hand succeeds robustly (volume under 5 cm³, hold rate at least
 ``--min-hold-rate``) to ``OUT/grasps/train/shard_000_of_001.npz`` with their stored columns, and links
 ``OUT/grasps/val`` to the val split, so ``c2g train contact cpu --data OUT/grasps ...`` trains on the maps GraspNet
-can realise and validates as usual. It prints how many grasps and objects were labelled and kept.
+can realise and validates as usual. It prints how many grasps and objects were labelled and kept, and the share
+kept per object category, and writes every label into one file, ``OUT/labels.npz`` (with each chunk's seconds).
+A label's ``row`` indexes the train grasp set as ``load_split_grasps`` reads it, so label and shard with the same
+train shards (a new train shard shifts the rows; ``shard`` checks each row's object and parameters).
 
-The question it answers (model card, "A ContactCVAE of the maps GraspNet realises"): the ContactCVAE learns every
-GT map, but GraspNet turns only about a quarter of them into hands that hold; a ContactCVAE trained on that quarter
-samples maps GraspNet can use. Not part of c2g's pipeline: a measurement.
+The question it answered (model card, "A ContactCVAE of the maps GraspNet realises, tried"): the ContactCVAE learns
+every GT map, but GraspNet and PAP turn only some of them into hands that hold (37 % on 200 train objects); does a
+ContactCVAE trained on those sample maps GraspNet can use? (It did not.) Not part of c2g's pipeline: a measurement.
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ from c2g_core.evaluation.rows import gt_subset
 from c2g_core.metrics import measure_penetration
 from c2g_core.metrics.robust import PerturbConfig, RobustJob, prepare_or_none, robust_batch
 from c2g_core.metrics.success import robust_success
+from c2g_core.objects.catalog import read_catalog
 from c2g_core.pipeline import load_engine
 
 
@@ -70,7 +74,7 @@ def label(args: argparse.Namespace) -> None:
         if path.is_file():
             continue
         t = time.perf_counter()
-        names, rows, vols, jobs = [], [], [], []
+        names, rows, orients, vols, jobs = [], [], [], [], []
         for obj in objects[lo : lo + args.chunk]:
             ctx = RowContext(engine, obj, cfg)
             sel = _rows_of(cols, obj.name)
@@ -82,10 +86,12 @@ def label(args: argparse.Namespace) -> None:
             pen = measure_penetration(obj.mesh, verts, faces, cfg.penetration)
             names += [obj.name] * len(sub)
             rows.append(sub)
+            orients.append(cols["global_orient"][sub])
             vols.append(pen.vol_cm3)
             jobs.append(RobustJob(prepare_or_none(obj.mesh, cfg.sim, perturb), verts, faces, cfg.sim))
         rates = np.concatenate([r.hold_rate for r in robust_batch(jobs, perturb, args.workers)])
         gs.write_npz_atomic(path, {"object": np.array(names), "row": np.concatenate(rows),
+                                   "global_orient": np.concatenate(orients),
                                    "vol_cm3": np.concatenate(vols).astype(np.float32),
                                    "hold_rate": rates.astype(np.float32),
                                    "seconds": np.array(time.perf_counter() - t)})  # fmt: skip
@@ -96,7 +102,9 @@ def _read_labels(out: Path) -> dict[str, np.ndarray]:
     if not files:
         raise SystemExit(f"no labels under {out}/chunks: run `tools/realizable_maps.py label --out {out}` first")
     parts = [dict(np.load(f, allow_pickle=False)) for f in files]
-    return {k: np.concatenate([np.atleast_1d(p[k]) for p in parts]) for k in parts[0]}
+    out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0] if k != "seconds"}
+    out["chunk_seconds"] = np.array([float(p["seconds"]) for p in parts])
+    return out
 
 
 def shard(args: argparse.Namespace) -> None:
@@ -105,8 +113,12 @@ def shard(args: argparse.Namespace) -> None:
     root = EvalConfig().grasps_root
     cols = gs.load_split_grasps(root, "train", 1)
     rows = np.sort(labels["row"][ok])
-    assert np.array_equal(np.char.partition(labels["object"][ok].astype(str), "@")[:, 0],
-                          cols["object_id"][labels["row"][ok]].astype(str))  # fmt: skip
+    ids = np.char.partition(labels["object"].astype(str), "@")[:, 0]
+    same = np.array_equal(ids, cols["object_id"][labels["row"]].astype(str))
+    if not same or ("global_orient" in labels and not np.array_equal(labels["global_orient"],
+                                                                     cols["global_orient"][labels["row"]])):
+        raise SystemExit(f"{args.out}/chunks: the labels' rows no longer match the train grasp set under {root} "
+                         "(shards were added since labelling); label again into a new --out")
     kept = gs.select_rows(cols, np.isin(np.arange(len(cols["object_id"])), rows))
     dest = args.out / "grasps" / "train" / gs.shard_name(0, 1)
     dest.parent.mkdir(parents=True, exist_ok=True)
@@ -115,6 +127,11 @@ def shard(args: argparse.Namespace) -> None:
     val = args.out / "grasps" / "val"
     if not val.exists():
         os.symlink(os.path.relpath(root / "val", val.parent), val)
+    gs.write_npz_atomic(args.out / "labels.npz", labels)
+    recipes = {r.object_id: r for r in read_catalog(EvalConfig().catalog)["train"]}
+    category = np.array([recipes[i].category for i in ids])
+    shares = sorted((ok[category == c].mean(), c, int((category == c).sum())) for c in set(category.tolist()))
+    print("kept per category: " + ", ".join(f"{c} {100 * r:.0f} % of {n}" for r, c, n in shares))
     n_obj = len(set(labels["object"].tolist()))
     print(f"labelled {len(ok)} GT grasps of {n_obj} train objects; GraspNet + PAP holds robustly on {int(ok.sum())} "
           f"({100 * ok.mean():.1f} %) of {len(set(kept['object_id'].tolist()))} objects; E-GSR of the labelled: "
