@@ -167,9 +167,12 @@ def test_compare_scrubs_pap_and_global_with_one_slider(viewer) -> None:
     page.locator(f'[id="{session.panel.gui_compare._impl.uuid}"]').click()
     wait_for(lambda: session.comparison is not None, timeout=180, what="the comparison")
     wait_for(lambda: session.iteration == session.refinement.num_steps, what="the last iteration")
-    pap, glob = session.refinement, session.comparison
-    assert (pap.mode, glob.mode) == ("pap", "global") and session.nodes.compare_hand.visible
-    np.testing.assert_allclose(session.nodes.compare_hand.vertices, glob.vertices[-1], atol=1e-6)
+    # Under the session's lock: the refinement thread sets the comparison and then poses its hand inside one locked
+    # block, and the waits above can pass in between (the iteration is already the last one of an earlier run).
+    with session.lock:
+        pap, glob = session.refinement, session.comparison
+        assert (pap.mode, glob.mode) == ("pap", "global") and session.nodes.compare_hand.visible
+        np.testing.assert_allclose(session.nodes.compare_hand.vertices, glob.vertices[-1], atol=1e-6)
     scrub_to(page, session, 0)
     with session.lock:
         np.testing.assert_allclose(session.nodes.compare_hand.vertices, glob.vertices[0], atol=1e-6)
