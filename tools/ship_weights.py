@@ -3,6 +3,8 @@
     .venv/bin/python tools/ship_weights.py --contact runs/contact-cpu/model.safetensors \
         --grasp runs/grasp-cpu/model.safetensors [--param2mesh runs/param2mesh-cpu/model.safetensors]
 
+Each network is optional: the ones not given keep their shipped file and their ``export.json`` entry.
+
 For each network the tool saves an fp16 copy, reloads it, and compares its outputs with the fp32 model on a fixed
 batch of bundled objects; if the largest difference exceeds the tolerance the fp32 weights are shipped instead.
 The comparison is written to ``assets/checkpoints/export.json``.
@@ -26,10 +28,10 @@ from c2g_core.pipeline import CHECKPOINT_FILES
 
 @dataclasses.dataclass(frozen=True)
 class Args:
-    contact: Path
-    """Trained ContactCVAE (``model.safetensors`` of a ``c2g train contact`` run)."""
-    grasp: Path
-    """Trained GraspNet."""
+    contact: Path | None = None
+    """Trained ContactCVAE (``model.safetensors`` of a ``c2g train contact`` run); not given: keep the shipped one."""
+    grasp: Path | None = None
+    """Trained GraspNet; not given: keep the shipped one."""
     param2mesh: Path | None = None
     """Trained Param2Mesh baseline (optional)."""
     out: Path = Path("assets/checkpoints")

@@ -1,25 +1,33 @@
-out: runs/grasp-cpu
+out: runs/grasp-ft-depth1-cst05
 data: assets/data/grasps
-resume: true
+min_hold_rate: split
+resume: false
+init_weights: docs/results/finetune/grasp-ft-robust2/graspnet.safetensors
 hand: null
 flat_hand_mean: true
 trainer:
   batch_size: 32
-  lr: 0.001
+  lr: 0.0003
   lr_schedule: cosine
-  warmup_steps: 200
+  warmup_steps: 100
   min_lr_ratio: 0.05
+  kl_factor_start: 1.0
+  kl_factor_end: 1.0
+  kl_ramp:
+  - 0.0
+  - 1.0
   weight_decay: 0.0
   epochs: 100000
-  max_steps: 6500
+  max_steps: 3000
+  max_minutes: null
   num_points: 1024
   augment:
     enabled: true
     rotation_deg: 180.0
     translation: 0.01
-  amp: bf16
+  amp: auto
   device: auto
-  threads: 1
+  threads: 2
   seed: 0
   num_workers: 0
   val_every: 500
@@ -28,7 +36,7 @@ trainer:
   checkpoint_minutes: 10.0
   keep_checkpoints: 3
   grad_clip: null
-  progress: false
+  progress: true
 synthetic:
   num_train: 64
   num_val: 16
@@ -76,6 +84,10 @@ model:
     penetration: 5.0
     consistency: 0.05
     joint_limit: 0.05
+    grip: 0.0
+    hand_depth: 1.0
+  hypotheses: 1
+  wta_relax: 0.05
 contact_checkpoint: assets/checkpoints/contact_cvae.safetensors
 recon_prob: 0.5
 recon_use_mean: false
