@@ -4,7 +4,9 @@
 # pipeline (`c2g eval --rows pap`), to pair by object with the shipped weights' run (tools/compare_rows.py).
 #   tools/eval_finetune.sh contact|grasp RUN_DIR...
 # Each RUN_DIR holds the model.safetensors of a `c2g train contact|grasp ... --init-weights` run. Outputs under
-# docs/results/finetune/<run name>/ (models.json, val/, the run's logs), the shipped reference under .../shipped/.
+# docs/results/finetune/<run name>/ (models.json, val/, the run's logs), the shipped reference under
+# .../shipped-<hash of the shipped weight files>/ (made on first use, so new shipped weights get a new reference;
+# .../shipped/ is the GraspNet shipped until 2026-12-24). Rerun a reference made by older code (REF=DIR overrides).
 # CONTACT=DIR (a folder with contact_cvae.safetensors and .yaml) replaces the shipped ContactCVAE too, for a GraspNet
 # trained on that ContactCVAE's reconstructions:  CONTACT=docs/results/finetune/contact-ft-kl10 tools/eval_finetune.sh grasp RUN
 set -euo pipefail
@@ -14,9 +16,10 @@ OUT=${OUT:-docs/results/finetune}
 SHIPPED=assets/checkpoints
 NET=$1; shift
 case "$NET" in contact) FILE=contact_cvae ;; grasp) FILE=graspnet ;; *) echo "first argument: contact or grasp" >&2; exit 2 ;; esac
-mkdir -p "$OUT/shipped"
-[ -f "$OUT/shipped/models.json" ] || $PY tools/measure_models.py --split val --max-grasps 1000 --out "$OUT/shipped/models.json"
-[ -f "$OUT/shipped/val/results.json" ] || .venv/bin/c2g eval --objects val --grasps-per-object 8 --rows pap --workers 2 --out "$OUT/shipped/val"
+REF=${REF:-$OUT/shipped-$(cat "$SHIPPED"/*.safetensors | sha256sum | cut -c1-8)}
+mkdir -p "$REF"
+[ -f "$REF/models.json" ] || $PY tools/measure_models.py --split val --max-grasps 1000 --out "$REF/models.json"
+[ -f "$REF/val/results.json" ] || .venv/bin/c2g eval --objects val --grasps-per-object 8 --rows pap --workers 2 --out "$REF/val"
 for run in "$@"; do
   name=$(basename "$run")
   ck=$(mktemp -d)
@@ -39,7 +42,7 @@ for run in "$@"; do
   cp "$run/train_log.csv" "$run/val_log.csv" "$run/config.yaml" "$OUT/$name/" 2>/dev/null || true
   gzip -f "$OUT/$name/train_log.csv" 2>/dev/null || true
   for m in expected_success success vol_cm3; do
-    $PY tools/compare_rows.py "$OUT/shipped/val/results.json" --against "$OUT/$name/val/results.json" --a pap --metric $m
+    $PY tools/compare_rows.py "$REF/val/results.json" --against "$OUT/$name/val/results.json" --a pap --metric $m
   done | tee "$OUT/$name/paired_against_shipped.txt"
   rm -rf "$ck"
 done

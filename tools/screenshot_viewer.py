@@ -1,6 +1,6 @@
 """Screenshot the c2g-viz page with the shipped weights in headless Chromium (for the README).
 
-    .venv/bin/python tools/screenshot_viewer.py --compare --height 1700 --out docs/images/viewer.png   # the README shot
+    .venv/bin/python tools/screenshot_viewer.py --compare --alpha 1 --height 1700 --out docs/images/viewer.png  # README
     .venv/bin/python tools/screenshot_viewer.py --best --no-refine --height 1700 --out docs/images/viewer_best.png
 
 Needs Debian's chromium and the playwright Python package (no browser download).
