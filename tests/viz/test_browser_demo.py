@@ -3,6 +3,7 @@ then "Run refinement" with the panel's defaults. PAP must visibly lower the pene
 
 from __future__ import annotations
 
+import re
 import time
 
 import numpy as np
@@ -50,4 +51,8 @@ def test_default_refinement_lowers_the_penetration_the_panel_reports(demo) -> No
     assert total[-1] < 0.8 * total[0], f"PAP did not lower the penetration: {total[0]} -> {total[-1]}"
     text = session.panel.gui_parts_text.content
     assert f"vertices in the object: {int(total[-1])} (start {int(total[0])})" in text
-    assert "≥ finger_min" in text  # the panel says why the penetrating fingers were freed
+    # the panel says why the penetrating parts were freed: a finger over finger_min, or the palm over palm_min
+    # (which frees every block, and the finger rows then say so)
+    assert re.search(r"\d+ ≥ (finger|palm)_min", text), text
+    if re.search(r"≥ palm_min", text):
+        assert "freed with the palm" in text, text
