@@ -32,8 +32,10 @@ from c2g_core.networks.contact_cvae import ConditionFeatures
 from c2g_core.networks.latent_prior import (
     TRAINING_CODES_FILE,
     LatentPrior,
+    LatentPriorChoice,
     TrainingCodes,
     load_training_codes,
+    resolve_prior,
     sample_codes,
 )
 from c2g_core.refine import BLOCK_NAMES, RefineConfig, RefineResult, refine_grasp
@@ -155,6 +157,14 @@ DEFAULT_RANK_RUNS = RANK_PERTURB.runs
 """Perturbed pybullet runs per candidate of a ``simulation`` ranking by default (:data:`RANK_PERTURB`)."""
 
 
+DEFAULT_PRIOR: LatentPriorChoice = "standard"
+"""Where the default latent codes come from (``c2g generate``, ``GraspEngine.synthesize``, the viewer's "Make best
+grasps")."""
+
+DEFAULT_REFINE = RefineConfig()
+"""The default refinement of ``c2g generate``, ``GraspEngine.synthesize`` and "Make best grasps"."""
+
+
 @dataclasses.dataclass(frozen=True)
 class SamplingConfig:
     """How many grasps to make for an object and how (shared by every command that makes grasps)."""
@@ -180,11 +190,20 @@ class SamplingConfig:
     """Processes for the ranking's simulations: 0 in this process (safe in any script), None one per CPU core when
     at least 16 hands are simulated (needs the script's `if __name__ == "__main__":` guard; c2g generate and the
     viewer's "Make best grasps" use it). Same scores either way."""
-    prior: LatentPrior = "standard"
-    """Where the latent codes come from: 'standard' z ~ N(0, I) (the paper) or 'training-codes' (the posterior of a
-    random training map, from codes shipped beside the weights)."""
-    refine: RefineConfig = RefineConfig()
+    prior: LatentPriorChoice = DEFAULT_PRIOR
+    """Where the latent codes come from: 'standard' z ~ N(0, I) (the paper), 'training-codes' (the posterior of a
+    random training map, from codes shipped beside the weights), 'neighbours' (the posterior of a training map of
+    one of the training objects most like this one) or 'auto' ('neighbours' where the weights' codes carry their
+    objects, else 'standard')."""
+    refine: RefineConfig = DEFAULT_REFINE
     """Refinement of GraspNet's hands (mode pap, global or none; steps, learning rate, loss weights, selection)."""
+
+
+def paper_pipeline(cfg: SamplingConfig) -> SamplingConfig:
+    """``cfg`` with the paper's pipeline: one hand per grasp (no ranking), z ~ N(0, I) and the paper's refinement
+    losses (no touch or hand-in-object term); its grasp count, seed, mode and steps stay."""
+    return dataclasses.replace(cfg, candidates=1, prior="standard",
+                               refine=dataclasses.replace(cfg.refine, w_touch=0.0, w_hand_sdf=0.0, w_grip=0.0))
 
 
 def grasp_records(result: GraspResult) -> list[dict]:
@@ -311,9 +330,21 @@ class GraspEngine:
         return self.cvae.latent_dim
 
     # ------------------------------------------------------------------ stage 1
-    def sample_latents(self, k: int, seed: int, prior: LatentPrior = "standard") -> Float[np.ndarray, "k latent_dim"]:
-        """Draw ``k`` latent codes from ``prior`` (default z ~ N(0, I), the paper's), deterministic for ``seed``."""
-        return sample_codes(prior, k, seed, self.latent_dim, self.training_codes)
+    def resolve_prior(self, prior: LatentPriorChoice) -> LatentPrior:
+        """The prior ``prior`` names with these weights ('auto': 'neighbours' where the codes carry their objects)."""
+        return resolve_prior(prior, self.training_codes)
+
+    def sample_latents(
+        self, k: int, seed: int, prior: LatentPriorChoice = "standard", obj: ObjectMesh | None = None
+    ) -> Float[np.ndarray, "k latent_dim"]:
+        """Draw ``k`` latent codes from ``prior`` (default z ~ N(0, I), the paper's), deterministic for ``seed``;
+        the 'neighbours' prior draws them for ``obj``."""
+        prior = self.resolve_prior(prior)
+        feature = None
+        if prior == "neighbours" and obj is not None:
+            with self.lock:
+                feature = self._prepare(obj).condition.global_feat[0].float().cpu().numpy()
+        return sample_codes(prior, k, seed, self.latent_dim, self.training_codes, feature)
 
     def encode_contact(self, obj: ObjectMesh, contact: Float[np.ndarray, "k num_points"]) -> np.ndarray:
         """Posterior mean z of contact maps given on the object's sampled points."""
@@ -456,7 +487,8 @@ class GraspEngine:
             raise ValueError(f"rank_runs must be >= 1, got {cfg.rank_runs}")
         timings: dict[str, float] = {}
         t = time.perf_counter()
-        z = self.sample_latents(k * candidates, seed, cfg.prior)
+        prior = self.resolve_prior(cfg.prior)
+        z = self.sample_latents(k * candidates, seed, prior, obj)
         contact = self.decode_contact(obj, z)
         timings["contact_s"] = time.perf_counter() - t
         t = time.perf_counter()
@@ -488,6 +520,7 @@ class GraspEngine:
             global_orient=p["global_orient"], hand_pose=p["hand_pose"], transl=p["transl"],
             contact=contact.astype(np.float32), points=np.asarray(obj.points, dtype=np.float32), latents=z,
             refined_blocks=blocks, diverged=diverged, timings_s=timings, ranked_by=ranked_by, rank_hold_rate=rank_hold,
+            prior=prior,
         )  # fmt: skip
         assert result.hand_verts.shape == (k, self.hand.num_verts, 3)
         assert result.contact.shape == (k, len(obj.points))

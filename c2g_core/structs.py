@@ -81,6 +81,7 @@ class GraspResult:
     timings_s: dict[str, float] = dataclasses.field(default_factory=dict)
     ranked_by: str | None = None  # "simulation" or "proxy" when more hands were made than kept and ranked, else None
     rank_hold_rate: np.ndarray | None = None  # (K,) share of the ranking's simulations each hand held in (simulation)
+    prior: str | None = None  # the latent prior the codes were drawn from ("standard", "neighbours", ...), when sampled
 
     def __len__(self) -> int:
         return int(self.hand_verts.shape[0])

@@ -9,7 +9,7 @@ import viser
 import viser.uplot
 
 from c2g_core.hand.topology import PART_NAMES
-from c2g_core.pipeline import SamplingConfig
+from c2g_core.pipeline import SamplingConfig, paper_pipeline
 from c2g_core.refine.selection import SELECTION_PRESETS
 from c2g_viz.colors import contact_colorbar_html, state_legend_html
 from c2g_viz.uploads import UPLOAD_TYPES, UPLOAD_UNITS
@@ -207,12 +207,17 @@ def make_control_panel(gui: viser.GuiApi, d: PanelDefaults, num_results: int = 0
 def best_grasps_hint(sampling: SamplingConfig) -> str:
     """The "Make best grasps" hint: what the pipeline of ``sampling`` does and what it costs."""
     m = sampling.candidates
+    if sampling == paper_pipeline(sampling):
+        return "The paper's pipeline, as c2g generate --paper: one PAP hand per sampled contact map"
+    extras = [text for on, text in ((sampling.prior != "standard", "codes of similar training objects"),
+                                    (sampling.refine.w_touch > 0, "PAP that keeps the contacts")) if on]  # fmt: skip
+    made = " (" + ", ".join(extras) + ")" if extras else ""
     if m == 1:
-        return "The paper's pipeline, as c2g generate --candidates 1: one PAP hand per sampled contact map"
+        return f"One PAP hand per sampled contact map{made}"
     how = (f"ranked in simulation where pybullet is installed ({sampling.rank_runs} runs per hand)"
            if sampling.rank_by != "proxy" else "ranked by penetration and grip, without simulation")
-    return (f"c2g generate's pipeline: {m} PAP hands per grasp, {how}, the K best kept; about 5 s per grasp on a "
-            "2-core CPU")
+    return (f"c2g generate's pipeline: {m} PAP hands per grasp{made}, {how}, the K best kept; about 5 s per grasp "
+            "on a 2-core CPU")
 
 
 def _results_folder(gui: viser.GuiApi, d: PanelDefaults, num_results: int) -> tuple:

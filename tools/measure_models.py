@@ -12,7 +12,9 @@ and the share of hands touching the object (a vertex inside or within 5 mm).
 ``--prior`` says where the sampled codes come from: ``standard`` z ~ N(0, τ² I) (the networks' prior), or the
 aggregate posterior over training maps (every ``--prior-shard-stride``-th train shard, posterior encoder): ``gaussian``
 (a normal fit: the mean of the codes and their covariance plus the mean posterior variance) or ``mixture`` (the
-posterior of a random training map, μ_i + τ σ_i ε).
+posterior of a random training map, μ_i + τ σ_i ε); or ``neighbours``, the pipeline's prior of that name (the
+posterior of a training map of one of the training objects most like the object, from the codes file beside the
+weights, `c2g_core.networks.latent_prior`).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from c2g_core.data.datasets import C2GSynthDataset
 from c2g_core.data.store import is_top_up_shard
 from c2g_core.hand import default_hand
 from c2g_core.metrics import grasps_in_contact, measure_penetration
+from c2g_core.networks.latent_prior import TRAINING_CODES_FILE, load_training_codes, sample_codes
 from c2g_core.objects.catalog import read_catalog
 from c2g_core.objects.recipes import build_recipe_mesh
 from c2g_core.pipeline import CHECKPOINT_FILES, DEFAULT_CHECKPOINT_DIR
@@ -51,7 +54,7 @@ class Args:
     """Prior samples per object for the diversity figure."""
     temperature: float = 1.0
     """Scale of the prior samples, z ~ N(0, τ² I) (1: the prior the networks use)."""
-    prior: Literal["standard", "gaussian", "mixture"] = "standard"
+    prior: Literal["standard", "gaussian", "mixture", "neighbours"] = "standard"
     """Where the sampled codes come from (module docstring)."""
     prior_shard_stride: int = 8
     """For the aggregate-posterior priors: encode the maps of every this-many-th train shard of the main synthesis
@@ -117,7 +120,8 @@ def main(args: Args) -> None:
     sample_size, gt_size = [], []
     per_object: dict[str, list[float]] = defaultdict(list)
     g = torch.Generator().manual_seed(0)
-    draw = None if args.prior == "standard" else code_sampler(cvae, args, hand)
+    draw = None if args.prior in ("standard", "neighbours") else code_sampler(cvae, args, hand)
+    codes = load_training_codes(args.checkpoint / TRAINING_CODES_FILE) if args.prior == "neighbours" else None
     rng = np.random.default_rng(0)
     for oid, ids in by_object.items():
         samples = [ds[i] for i in ids]
@@ -126,7 +130,12 @@ def main(args: Args) -> None:
         with torch.no_grad():
             mu, _ = cvae.encode(pts, gt)
             rec = (cvae.decode(pts, mu) >= 0.5).numpy()
-            if draw is None:
+            if codes is not None:
+                feature = cvae.condition(pts[:1]).global_feat[0].float().numpy()
+                z = torch.as_tensor(sample_codes("neighbours", args.samples, int(rng.integers(2**31)),
+                                                 cvae.latent_dim, codes, feature))  # fmt: skip
+                smp = cvae.decode(pts[:1].expand(args.samples, -1, -1), z) >= 0.5
+            elif draw is None:
                 smp = cvae.sample(pts[:1], args.samples, generator=g, temperature=args.temperature)[0] >= 0.5
             else:
                 z = torch.as_tensor(draw(args.samples, rng), dtype=torch.float32)

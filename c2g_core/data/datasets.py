@@ -343,6 +343,12 @@ class C2GSynthDataset(torch.utils.data.Dataset):
         shard_index, row = (int(v) for v in self._index[index])
         return str(self._shards[shard_index].object_id[row])
 
+    def object_scale(self, index: int) -> float:
+        """The scale the object of item ``index`` was grasped at (with :meth:`object_id`, the key of
+        :meth:`object_points`)."""
+        shard_index, row = (int(v) for v in self._index[index])
+        return float(self._shards[shard_index].object_scale[row])
+
 
 def collate_grasp_samples(batch: Sequence[GraspSample]) -> GraspSample:
     """Stack :class:`GraspSample` items into one ``GraspSample`` of torch tensors with a leading batch axis.

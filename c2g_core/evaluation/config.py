@@ -57,8 +57,9 @@ class EvalConfig:
     """Perturbed pybullet runs per hand in the pap-sim-ranked row's ranking (seed 1000, disjoint from the
     evaluation's runs; the user default's; 2 until 2026-12-22)."""
     prior: LatentPrior = "standard"
-    """Where every row's latent codes come from: 'standard' z ~ N(0, I) (the paper) or 'training-codes' (the
-    posterior of a random training map)."""
+    """Where every row's latent codes come from: 'standard' z ~ N(0, I) (the paper), 'training-codes' (the
+    posterior of a random training map) or 'neighbours' (the posterior of a training map of one of the training
+    objects most like the object)."""
     refine: RefineConfig = RefineConfig()
     """Refinement of the PAP and global rows (Adam steps, lr, loss weights, selection); each row sets the mode."""
     units: Literal["m", "cm", "mm"] = "m"

@@ -67,7 +67,7 @@ class RowContext:
     @functools.cached_property
     def contact(self) -> np.ndarray:
         """(K, N) contact maps C′ decoded from K latent codes sampled (from the run's prior) with the object's seed."""
-        z = self.engine.sample_latents(self.k, self.seed, self.cfg.prior)
+        z = self.engine.sample_latents(self.k, self.seed, self.cfg.prior, self.obj.mesh)
         return self.engine.decode_contact(self.obj.mesh, z)
 
     @functools.cached_property

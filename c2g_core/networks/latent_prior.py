@@ -7,6 +7,11 @@ a random training map, z = μ_i + σ_i ε, over a fixed set of training maps shi
 (:data:`TRAINING_CODES_FILE`, written by ``tools/latent_directions.py``). Its maps are fuller (median size 163
 points against 90, near-empty 13 % against 25 %), but with the shipped GraspNet it lowers val E-GSR
 (docs/results.md, "A prior that covers more of the data, tried"), so it is an option, not the default.
+
+``neighbours`` draws the posterior of a training map of one of the training objects most like the one grasped:
+the ``NEIGHBOUR_OBJECTS`` training objects whose ContactCVAE object feature (the condition encoder's global
+feature) has the largest cosine similarity with this object's, then one of their maps uniformly. It needs the codes
+file to carry each code's object and the objects' features (``tools/latent_directions.py --codes all``).
 """
 
 from __future__ import annotations
@@ -17,10 +22,18 @@ from typing import Literal
 
 import numpy as np
 import torch
-from jaxtyping import Float
+from jaxtyping import Float, Int
 
-LatentPrior = Literal["standard", "training-codes"]
-"""``standard``: z ~ N(0, I) (the paper); ``training-codes``: the posterior of a random training map."""
+LatentPrior = Literal["standard", "training-codes", "neighbours"]
+"""``standard``: z ~ N(0, I) (the paper); ``training-codes``: the posterior of a random training map;
+``neighbours``: the posterior of a training map of one of the most similar training objects."""
+
+LatentPriorChoice = Literal["auto", "standard", "training-codes", "neighbours"]
+"""A :data:`LatentPrior`, or ``auto``: ``neighbours`` where the codes beside the weights carry their objects, else
+``standard`` (:func:`resolve_prior`)."""
+
+NEIGHBOUR_OBJECTS = 8
+"""Training objects the ``neighbours`` prior draws its maps from."""
 
 TRAINING_CODES_FILE = "contact_latent_codes.safetensors"
 """Posterior means and standard deviations of training maps (``tools/latent_directions.py --codes N``)."""
@@ -28,16 +41,51 @@ TRAINING_CODES_FILE = "contact_latent_codes.safetensors"
 
 @dataclasses.dataclass(frozen=True)
 class TrainingCodes:
-    """Posterior means ``mu`` and standard deviations ``std`` (both (N, D)) of N training contact maps."""
+    """Posterior means ``mu`` and standard deviations ``std`` (both (N, D)) of N training contact maps; optionally
+    the training object of each (``object_index`` into ``object_feature``, the M objects' ContactCVAE features as
+    unit rows), which the ``neighbours`` prior needs."""
 
     mu: Float[np.ndarray, "num_codes latent_dim"]
     std: Float[np.ndarray, "num_codes latent_dim"]
+    object_index: Int[np.ndarray, " num_codes"] | None = None
+    object_feature: Float[np.ndarray, "num_objects feature_dim"] | None = None
 
     def sample(self, k: int, generator: torch.Generator) -> Float[np.ndarray, "k latent_dim"]:
         """``k`` codes z = μ_i + σ_i ε, with i uniform over the maps and ε ~ N(0, I), drawn from ``generator``."""
         i = torch.randint(len(self.mu), (k,), generator=generator).numpy()
         eps = torch.randn(k, self.mu.shape[1], generator=generator).numpy()
         return (self.mu[i] + self.std[i] * eps).astype(np.float32)
+
+    def nearest_objects(self, feature: Float[np.ndarray, " feature_dim"], n: int) -> Int[np.ndarray, " n"]:
+        """The ``n`` training objects whose features are most similar (cosine) to ``feature``, most similar first."""
+        if self.object_feature is None or self.object_index is None:
+            raise ValueError(
+                f"the 'neighbours' prior needs the codes' objects in {TRAINING_CODES_FILE}: remake it with "
+                "`python tools/latent_directions.py --codes all --checkpoint DIR`, or use --prior standard"
+            )
+        f = np.asarray(feature, dtype=np.float64).reshape(-1)
+        sim = self.object_feature.astype(np.float64) @ (f / max(np.linalg.norm(f), 1e-12))
+        return np.argsort(-sim, kind="stable")[: min(n, len(sim))]
+
+    def sample_near(
+        self, feature: Float[np.ndarray, " feature_dim"], k: int, generator: torch.Generator,
+        neighbours: int | None = None,
+    ) -> Float[np.ndarray, "k latent_dim"]:  # fmt: skip
+        """``k`` codes z = μ_i + σ_i ε, with i uniform over the maps of the ``neighbours`` (default
+        :data:`NEIGHBOUR_OBJECTS`) training objects most like the object of ``feature`` (:meth:`nearest_objects`)."""
+        neighbours = NEIGHBOUR_OBJECTS if neighbours is None else neighbours
+        pool = np.flatnonzero(np.isin(self.object_index, self.nearest_objects(feature, neighbours)))
+        i = pool[torch.randint(len(pool), (k,), generator=generator).numpy()]
+        eps = torch.randn(k, self.mu.shape[1], generator=generator).numpy()
+        return (self.mu[i] + self.std[i] * eps).astype(np.float32)
+
+
+def resolve_prior(prior: LatentPriorChoice, codes: TrainingCodes | None) -> LatentPrior:
+    """The prior ``prior`` names: ``auto`` is ``neighbours`` when ``codes`` carry their objects, else ``standard``
+    (weights trained by ``c2g train`` come without codes until ``tools/latent_directions.py --codes all`` is run)."""
+    if prior != "auto":
+        return prior
+    return "neighbours" if codes is not None and codes.object_feature is not None else "standard"
 
 
 def load_training_codes(path: Path) -> TrainingCodes | None:
@@ -47,25 +95,37 @@ def load_training_codes(path: Path) -> TrainingCodes | None:
     from safetensors.numpy import load_file
 
     t = load_file(str(path))
-    return TrainingCodes(mu=t["mu"].astype(np.float32), std=t["std"].astype(np.float32))
+    index, feature = t.get("object_index"), t.get("object_feature")
+    return TrainingCodes(
+        mu=t["mu"].astype(np.float32), std=t["std"].astype(np.float32),
+        object_index=None if index is None else index.astype(np.int64),
+        object_feature=None if feature is None else feature.astype(np.float32),
+    )  # fmt: skip
 
 
 def sample_codes(
-    prior: LatentPrior, k: int, seed: int, latent_dim: int, codes: TrainingCodes | None
-) -> Float[np.ndarray, "k latent_dim"]:
-    """``k`` latent codes from ``prior``, deterministic for ``seed``.
+    prior: LatentPrior, k: int, seed: int, latent_dim: int, codes: TrainingCodes | None,
+    object_feature: Float[np.ndarray, " feature_dim"] | None = None,
+) -> Float[np.ndarray, "k latent_dim"]:  # fmt: skip
+    """``k`` latent codes from ``prior``, deterministic for ``seed``; ``neighbours`` also needs the ContactCVAE
+    feature of the object grasped (``object_feature``).
 
     Raises:
-        ValueError: ``training-codes`` without codes, or an unknown prior.
+        ValueError: a training-code prior without codes (or, for ``neighbours``, without their objects or the
+            object's feature), or an unknown prior.
     """
     g = torch.Generator().manual_seed(int(seed))
     if prior == "standard":
         return torch.randn(k, latent_dim, generator=g).numpy()
-    if prior == "training-codes":
+    if prior in ("training-codes", "neighbours"):
         if codes is None:
             raise ValueError(
-                f"the 'training-codes' prior needs {TRAINING_CODES_FILE} beside the weights: make it with "
-                "`python tools/latent_directions.py --codes 1024 --checkpoint DIR`, or use --prior standard"
+                f"the '{prior}' prior needs {TRAINING_CODES_FILE} beside the weights: make it with "
+                "`python tools/latent_directions.py --codes all --checkpoint DIR`, or use --prior standard"
             )
-        return codes.sample(k, g)
-    raise ValueError(f"unknown latent prior {prior!r}; use 'standard' or 'training-codes'")
+        if prior == "training-codes":
+            return codes.sample(k, g)
+        if object_feature is None:
+            raise ValueError("the 'neighbours' prior draws codes for one object: pass its feature")
+        return codes.sample_near(object_feature, k, g)
+    raise ValueError(f"unknown latent prior {prior!r}; use 'standard', 'training-codes' or 'neighbours'")

@@ -19,7 +19,7 @@ from c2g_core.atomic import write_atomic
 from c2g_core.errors import ArgumentError
 from c2g_core.geometry.objects import ObjectScaleWarning, load_object, require_hand_scale
 from c2g_core.metrics.penetration import require_voxel_budget
-from c2g_core.pipeline import EngineConfig, SamplingConfig, grasp_records, load_engine
+from c2g_core.pipeline import EngineConfig, SamplingConfig, grasp_records, load_engine, paper_pipeline
 from c2g_core.structs import GraspResult
 
 log = logging.getLogger(__name__)
@@ -38,6 +38,9 @@ class GenerateConfig:
     """Output folder (created)."""
     sampling: Annotated[SamplingConfig, tyro.conf.arg(name="")] = SamplingConfig(rank_workers=None)
     """How many grasps and how they are made (the ranking simulates in one process per CPU core)."""
+    paper: bool = False
+    """Make the paper's pipeline instead of the default: one PAP hand per grasp (as --candidates 1), z ~ N(0, I)
+    (--prior standard) and the paper's refinement losses (--refine.w-touch 0 --refine.w-hand-sdf 0)."""
     engine: Annotated[EngineConfig, tyro.conf.arg(name="")] = EngineConfig()
     """Weights and hand."""
     metrics: bool = True
@@ -127,7 +130,8 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     t0 = time.perf_counter()
     check_arguments(cfg)
-    sampling, refine = cfg.sampling, cfg.sampling.refine
+    sampling = paper_pipeline(cfg.sampling) if cfg.paper else cfg.sampling
+    refine = sampling.refine
     with warnings.catch_warnings():
         if cfg.units is None:  # the size check below says what to do
             warnings.simplefilter("ignore", ObjectScaleWarning)
@@ -174,7 +178,9 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
         "object": obj.name, "source_path": obj.source_path, "units": cfg.units or "m",
         "num_grasps": sampling.num_grasps, "seed": sampling.seed, "candidates": sampling.candidates,
         "ranked_by": result.ranked_by, "rank_runs": sampling.rank_runs if result.ranked_by == "simulation" else None,
-        "refine": refine.mode, "steps": refine.steps, "hand": hand.name,
+        "prior": result.prior, "refine": refine.mode, "steps": refine.steps,
+        "refine_extra_terms": {"w_touch": refine.w_touch, "w_hand_sdf": refine.w_hand_sdf, "w_grip": refine.w_grip},
+        "hand": hand.name,
         "timings_s": {"load_s": t_load, **result.timings_s, "total_s": time.perf_counter() - t0},
         **rates,
         "grasps": per_grasp,

@@ -214,3 +214,27 @@ def test_the_sampling_prior_reaches_the_latent_codes(engine: GraspEngine, mug) -
     expected = engine.decode_contact(mug, np.full((2, 8), 3.0, np.float32))
     np.testing.assert_allclose(codes.contact, expected, atol=1e-6)
     assert not np.allclose(paper.contact, expected)
+
+
+def test_the_neighbours_prior_draws_the_codes_of_the_training_object_most_like_the_grasped_one(
+    engine: GraspEngine, mug
+) -> None:
+    from c2g_core.networks.latent_prior import TrainingCodes
+    from c2g_core.pipeline import SamplingConfig
+
+    feature = engine._prepare(mug).condition.global_feat[0].float().numpy()
+    unit = feature / np.linalg.norm(feature)
+    other = np.roll(unit, 1)  # a different direction: a dissimilar training object
+    engine.training_codes = TrainingCodes(
+        mu=np.stack([np.full(8, 3.0), np.full(8, -3.0)]).astype(np.float32), std=np.zeros((2, 8), np.float32),
+        object_index=np.array([1, 0]), object_feature=np.stack([unit, other]).astype(np.float32),
+    )  # fmt: skip
+    try:
+        cfg = SamplingConfig(num_grasps=2, seed=1, candidates=1, prior="neighbours")
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr("c2g_core.networks.latent_prior.NEIGHBOUR_OBJECTS", 1)
+            got = engine.synthesize(mug, cfg, mode="none")
+    finally:
+        engine.training_codes = None
+    # the mug's own feature is object 0, the only map of which is code 1 (μ = −3)
+    np.testing.assert_allclose(got.latents, np.full((2, 8), -3.0), atol=1e-6)

@@ -29,15 +29,21 @@ def write_tiny_checkpoints(directory) -> None:
                     {"model": dataclasses.asdict(gcfg)})  # fmt: skip
 
 
-def test_generate_writes_aligned_outputs(tmp_path) -> None:
+def run_generate(tmp_path, *args: str):
+    """Run `c2g generate` on the mug with tiny checkpoints and ``args``; its output folder."""
     ckpt = tmp_path / "ckpt"
     ckpt.mkdir()
     write_tiny_checkpoints(ckpt)
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "c2g_core.scripts.main", "generate", "--object", "mug", "--num-grasps", "3",
-           "--seed", "4", "--refine.mode", "pap", "--refine.steps", "5", "--num-points", "256",
-           "--checkpoint", str(ckpt), "--candidates", "2", "--simulate", "--out", str(out)]  # fmt: skip
+    cmd = [sys.executable, "-m", "c2g_core.scripts.main", "generate", "--object", "mug", "--num-points", "256",
+           "--checkpoint", str(ckpt), *args, "--out", str(out)]  # fmt: skip
     subprocess.run(cmd, check=True)
+    return out
+
+
+def test_generate_writes_aligned_outputs(tmp_path) -> None:
+    out = run_generate(tmp_path, "--num-grasps", "3", "--seed", "4", "--refine.mode", "pap", "--refine.steps", "5",
+                       "--candidates", "2", "--simulate")  # fmt: skip
     z = np.load(out / "grasps.npz", allow_pickle=False)
     written = trimesh.load(out / "object.obj", force="mesh", process=False)  # the object in the grasps' frame
     assert np.allclose(written.bounds, trimesh.load(load_object("mug").source_path, force="mesh").bounds, atol=1e-6)
@@ -80,3 +86,12 @@ def test_generate_writes_aligned_outputs(tmp_path) -> None:
     rate = np.array([g["hold_rate"] for g in summary["grasps"]])
     assert summary["egsr_pct"] == 100.0 * np.mean(np.where(vol < 5.0, rate, 0.0))
     assert summary["rgsr_pct"] == 100.0 * np.mean([g["success_robust"] for g in summary["grasps"]])
+
+
+def test_generate_paper_makes_the_papers_pipeline_whatever_the_defaults(tmp_path) -> None:
+    out = run_generate(tmp_path, "--num-grasps", "2", "--refine.steps", "3", "--no-metrics", "--refine.w-touch", "5",
+                       "--candidates", "3", "--paper")  # fmt: skip
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["candidates"] == 1 and summary["ranked_by"] is None and summary["prior"] == "standard"
+    assert summary["refine_extra_terms"] == {"w_touch": 0.0, "w_hand_sdf": 0.0, "w_grip": 0.0}
+    assert summary["refine"] == "pap" and summary["steps"] == 3  # the rest of the settings stay
