@@ -34,7 +34,14 @@ from c2g_core.geometry.contact import compute_contact_map
 from c2g_core.hand import HandModel, default_hand
 from c2g_core.metrics import measure_penetration
 from c2g_core.networks import ContactCVAE, GraspNet
-from c2g_core.pipeline import DEFAULT_CANDIDATES, EngineConfig, GraspEngine, SamplingConfig, load_engine
+from c2g_core.pipeline import (
+    DEFAULT_CANDIDATES,
+    EngineConfig,
+    GraspEngine,
+    SamplingConfig,
+    load_engine,
+    paper_pipeline,
+)
 from c2g_core.refine import RefineConfig
 from c2g_core.structs import GraspSample, HandParams
 from c2g_core.train.presets import CONTACT_MODELS, CONTACT_PRESETS, GRASP_MODELS, GRASP_PRESETS
@@ -223,7 +230,7 @@ def bench_generate(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
     ks, steps = ((1, 2), 2) if cfg.quick else (cfg.ks, cfg.steps)
     engine.synthesize(obj, k=1, seed=0, mode="pap", steps=2, candidates=1)  # warm: object cache, lazy imports
     out: dict[str, Any] = {"steps": steps, "target": "K = 16 <= 3 s median; per-grasp cost falls with K"}
-    paper = SamplingConfig(candidates=1, refine=cfg.refine)
+    paper = SamplingConfig(candidates=1, prior="standard", refine=cfg.refine)
     for k in ks:
         reps = 1 if cfg.quick or k >= 64 else 3
         times = time_calls(lambda k=k: engine.synthesize(obj, paper, k=k, seed=1, mode="pap", steps=steps),
@@ -241,7 +248,7 @@ def bench_ranking(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
     default where pybullet is installed). The ratios are each against the paper's pipeline."""
     k, m, steps = (1, 2, 2) if cfg.quick else (8, DEFAULT_CANDIDATES, cfg.steps)
     reps = 1 if cfg.quick else 2
-    ways = {"paper": (1, SamplingConfig()), "ranked": (m, SamplingConfig(rank_by="proxy")),
+    ways = {"paper": (1, paper_pipeline(SamplingConfig())), "ranked": (m, SamplingConfig(rank_by="proxy")),
             "sim_ranked": (m, SamplingConfig(rank_by="simulation"))}  # fmt: skip
     engine.synthesize(obj, ways["sim_ranked"][1], k=1, seed=0, steps=2, candidates=2)  # warm: decomposition cache
     out: dict[str, Any] = {"k": k, "candidates": m, "rank_runs": SamplingConfig().rank_runs, "steps": steps}

@@ -39,8 +39,9 @@ class GenerateConfig:
     sampling: Annotated[SamplingConfig, tyro.conf.arg(name="")] = SamplingConfig(rank_workers=None)
     """How many grasps and how they are made (the ranking simulates in one process per CPU core)."""
     paper: bool = False
-    """Make the paper's pipeline instead of the default: one PAP hand per grasp (as --candidates 1), z ~ N(0, I)
-    (--prior standard) and the paper's refinement losses (--refine.w-touch 0 --refine.w-hand-sdf 0)."""
+    """Make the paper's pipeline instead of the default: one PAP hand per grasp (as --candidates 1), codes drawn
+    from N(0, I) as with --prior standard, and the paper's refinement losses, without the touch and
+    hand-in-object terms (their weights set to 0)."""
     engine: Annotated[EngineConfig, tyro.conf.arg(name="")] = EngineConfig()
     """Weights and hand."""
     metrics: bool = True
