@@ -75,7 +75,8 @@ def main() -> None:
         feature = object_features(engine, ds, objects)
         codes = {"mu": torch.as_tensor(mu_c), "std": torch.as_tensor(std_c), "object_index": torch.as_tensor(index),
                  "object_feature": torch.as_tensor(feature)}  # fmt: skip
-        meta_c = {**meta, "shards": json.dumps([ds.shard_paths[i].name for i in code_shards]), "codes": str(len(mu_c)),
+        meta_c = {**meta, "shards": json.dumps([ds.shard_paths[i].name for i in code_shards]), "maps": str(len(mu_c)),
+                  "codes": str(len(mu_c)),
                   "objects": json.dumps([f"{o}@{s:g}" for o, s in objects])}  # fmt: skip
         save_file(codes, str(codes_out), metadata=meta_c)
         print(f"wrote {codes_out}: {len(mu_c)} codes of {len(objects)} training objects")
