@@ -209,8 +209,9 @@ def best_grasps_hint(sampling: SamplingConfig) -> str:
     m = sampling.candidates
     if sampling == paper_pipeline(sampling):
         return "The paper's pipeline, as c2g generate --paper: one PAP hand per sampled contact map"
-    extras = [text for on, text in ((sampling.prior != "standard", "codes of similar training objects"),
-                                    (sampling.refine.w_touch > 0, "PAP that keeps the contacts")) if on]  # fmt: skip
+    codes = {"training-codes": "codes of training maps", "neighbours": "codes of similar training objects",
+             "auto": "codes of similar training objects"}.get(sampling.prior)  # fmt: skip
+    extras = [text for text in (codes, "PAP that keeps the contacts" if sampling.refine.w_touch > 0 else None) if text]
     made = " (" + ", ".join(extras) + ")" if extras else ""
     if m == 1:
         return f"One PAP hand per sampled contact map{made}"

@@ -52,7 +52,11 @@ class TrainingCodes:
 
     def sample(self, k: int, generator: torch.Generator) -> Float[np.ndarray, "k latent_dim"]:
         """``k`` codes z = μ_i + σ_i ε, with i uniform over the maps and ε ~ N(0, I), drawn from ``generator``."""
-        i = torch.randint(len(self.mu), (k,), generator=generator).numpy()
+        return self._draw(np.arange(len(self.mu)), k, generator)
+
+    def _draw(self, pool: Int[np.ndarray, " n"], k: int, generator: torch.Generator) -> Float[np.ndarray, "k d"]:
+        """``k`` codes z = μ_i + σ_i ε, with i uniform over the code indices ``pool``."""
+        i = pool[torch.randint(len(pool), (k,), generator=generator).numpy()]
         eps = torch.randn(k, self.mu.shape[1], generator=generator).numpy()
         return (self.mu[i] + self.std[i] * eps).astype(np.float32)
 
@@ -75,9 +79,7 @@ class TrainingCodes:
         :data:`NEIGHBOUR_OBJECTS`) training objects most like the object of ``feature`` (:meth:`nearest_objects`)."""
         neighbours = NEIGHBOUR_OBJECTS if neighbours is None else neighbours
         pool = np.flatnonzero(np.isin(self.object_index, self.nearest_objects(feature, neighbours)))
-        i = pool[torch.randint(len(pool), (k,), generator=generator).numpy()]
-        eps = torch.randn(k, self.mu.shape[1], generator=generator).numpy()
-        return (self.mu[i] + self.std[i] * eps).astype(np.float32)
+        return self._draw(pool, k, generator)
 
 
 def resolve_prior(prior: LatentPriorChoice, codes: TrainingCodes | None) -> LatentPrior:
