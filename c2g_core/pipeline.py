@@ -30,6 +30,7 @@ from c2g_core.hand.model import HandModel
 from c2g_core.networks import ContactCVAE, GraspNet, Param2Mesh
 from c2g_core.networks.contact_cvae import ConditionFeatures
 from c2g_core.networks.latent_prior import (
+    NEIGHBOUR_OBJECTS,
     TRAINING_CODES_FILE,
     LatentPrior,
     LatentPriorChoice,
@@ -200,6 +201,9 @@ class SamplingConfig:
     random training map, from codes shipped beside the weights), 'neighbours' (the posterior of a training map of
     one of the training objects most like this one) or 'auto' ('neighbours' where the weights' codes carry their
     objects, else 'standard')."""
+    neighbour_objects: int = NEIGHBOUR_OBJECTS
+    """Training objects the 'neighbours' prior draws its maps from (the most similar first); more give more
+    varied grasps."""
     refine: RefineConfig = DEFAULT_REFINE
     """Refinement of GraspNet's hands (mode pap, global or none; steps, learning rate, loss weights, selection)."""
 
@@ -340,16 +344,18 @@ class GraspEngine:
         return resolve_prior(prior, self.training_codes)
 
     def sample_latents(
-        self, k: int, seed: int, prior: LatentPriorChoice = "standard", obj: ObjectMesh | None = None
-    ) -> Float[np.ndarray, "k latent_dim"]:
+        self, k: int, seed: int, prior: LatentPriorChoice = "standard", obj: ObjectMesh | None = None,
+        neighbours: int | None = None,
+    ) -> Float[np.ndarray, "k latent_dim"]:  # fmt: skip
         """Draw ``k`` latent codes from ``prior`` (default z ~ N(0, I), the paper's), deterministic for ``seed``;
-        the 'neighbours' prior draws them for ``obj``."""
+        the 'neighbours' prior draws them for ``obj`` from its ``neighbours`` (default
+        :data:`~c2g_core.networks.latent_prior.NEIGHBOUR_OBJECTS`) most similar training objects."""
         prior = self.resolve_prior(prior)
         feature = None
         if prior == "neighbours" and obj is not None:
             with self.lock:
                 feature = self._prepare(obj).condition.global_feat[0].float().cpu().numpy()
-        return sample_codes(prior, k, seed, self.latent_dim, self.training_codes, feature)
+        return sample_codes(prior, k, seed, self.latent_dim, self.training_codes, feature, neighbours)
 
     def encode_contact(self, obj: ObjectMesh, contact: Float[np.ndarray, "k num_points"]) -> np.ndarray:
         """Posterior mean z of contact maps given on the object's sampled points."""
@@ -493,7 +499,7 @@ class GraspEngine:
         timings: dict[str, float] = {}
         t = time.perf_counter()
         prior = self.resolve_prior(cfg.prior)
-        z = self.sample_latents(k * candidates, seed, prior, obj)
+        z = self.sample_latents(k * candidates, seed, prior, obj, cfg.neighbour_objects)
         contact = self.decode_contact(obj, z)
         timings["contact_s"] = time.perf_counter() - t
         t = time.perf_counter()

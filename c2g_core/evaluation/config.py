@@ -12,7 +12,7 @@ from c2g_core.assets import ASSETS
 from c2g_core.metrics.penetration import PenetrationConfig
 from c2g_core.metrics.robust import DEFAULT_MIN_HOLD_RATE
 from c2g_core.metrics.simulation import SimConfig
-from c2g_core.networks.latent_prior import LatentPrior
+from c2g_core.networks.latent_prior import NEIGHBOUR_OBJECTS, LatentPrior
 from c2g_core.pipeline import DEFAULT_RANK_RUNS, EngineConfig
 from c2g_core.refine import RefineConfig
 
@@ -60,6 +60,8 @@ class EvalConfig:
     """Where every row's latent codes come from: 'standard' z ~ N(0, I) (the paper), 'training-codes' (the
     posterior of a random training map) or 'neighbours' (the posterior of a training map of one of the training
     objects most like the object)."""
+    neighbour_objects: int = NEIGHBOUR_OBJECTS
+    """Training objects the 'neighbours' prior draws its maps from (the most similar first)."""
     refine: RefineConfig = RefineConfig()
     """Refinement of the PAP and global rows (Adam steps, lr, loss weights, selection); each row sets the mode."""
     units: Literal["m", "cm", "mm"] = "m"

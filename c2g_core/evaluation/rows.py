@@ -67,7 +67,7 @@ class RowContext:
     @functools.cached_property
     def contact(self) -> np.ndarray:
         """(K, N) contact maps C′ decoded from K latent codes sampled (from the run's prior) with the object's seed."""
-        z = self.engine.sample_latents(self.k, self.seed, self.cfg.prior, self.obj.mesh)
+        z = self.engine.sample_latents(self.k, self.seed, self.cfg.prior, self.obj.mesh, self.cfg.neighbour_objects)
         return self.engine.decode_contact(self.obj.mesh, z)
 
     @functools.cached_property
@@ -188,7 +188,8 @@ def _param2mesh(ctx: RowContext) -> HandParams | None:
 def _pap_ranked(ctx: RowContext, rank_by: Literal["proxy", "simulation"] = "proxy") -> HandParams:
     refine = dataclasses.replace(ctx.cfg.refine, mode="pap")
     cfg = SamplingConfig(num_grasps=ctx.k, seed=ctx.seed, candidates=ctx.cfg.candidates, prior=ctx.cfg.prior,
-                         refine=refine, rank_by=rank_by, rank_runs=ctx.cfg.rank_runs)  # fmt: skip
+                         neighbour_objects=ctx.cfg.neighbour_objects, refine=refine, rank_by=rank_by,
+                         rank_runs=ctx.cfg.rank_runs)  # fmt: skip
     res = ctx.engine.synthesize(ctx.obj.mesh, cfg)
     return HandParams.from_numpy(res.global_orient, res.hand_pose, res.transl)
 

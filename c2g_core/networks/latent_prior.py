@@ -78,6 +78,8 @@ class TrainingCodes:
         """``k`` codes z = μ_i + σ_i ε, with i uniform over the maps of the ``neighbours`` (default
         :data:`NEIGHBOUR_OBJECTS`) training objects most like the object of ``feature`` (:meth:`nearest_objects`)."""
         neighbours = NEIGHBOUR_OBJECTS if neighbours is None else neighbours
+        if neighbours < 1:
+            raise ValueError(f"the 'neighbours' prior draws from at least 1 training object, got {neighbours}")
         pool = np.flatnonzero(np.isin(self.object_index, self.nearest_objects(feature, neighbours)))
         return self._draw(pool, k, generator)
 
@@ -107,10 +109,11 @@ def load_training_codes(path: Path) -> TrainingCodes | None:
 
 def sample_codes(
     prior: LatentPrior, k: int, seed: int, latent_dim: int, codes: TrainingCodes | None,
-    object_feature: Float[np.ndarray, " feature_dim"] | None = None,
+    object_feature: Float[np.ndarray, " feature_dim"] | None = None, neighbours: int | None = None,
 ) -> Float[np.ndarray, "k latent_dim"]:  # fmt: skip
     """``k`` latent codes from ``prior``, deterministic for ``seed``; ``neighbours`` also needs the ContactCVAE
-    feature of the object grasped (``object_feature``).
+    feature of the object grasped (``object_feature``) and draws from its ``neighbours`` (default
+    :data:`NEIGHBOUR_OBJECTS`) most similar training objects.
 
     Raises:
         ValueError: a training-code prior without codes (or, for ``neighbours``, without their objects or the
@@ -129,5 +132,5 @@ def sample_codes(
             return codes.sample(k, g)
         if object_feature is None:
             raise ValueError("the 'neighbours' prior draws codes for one object: pass its feature")
-        return codes.sample_near(object_feature, k, g)
+        return codes.sample_near(object_feature, k, g, neighbours)
     raise ValueError(f"unknown latent prior {prior!r}; use 'standard', 'training-codes' or 'neighbours'")

@@ -67,6 +67,10 @@ def test_neighbours_draw_only_the_maps_of_the_most_similar_training_objects() ->
     every = sample_codes("neighbours", 200, 5, 2, codes, object_feature=feature)
     assert set(every[:, 0].tolist()) == {0.0, 1.0, 10.0, 11.0, 20.0, 21.0}  # 8 neighbours: all three objects here
     np.testing.assert_array_equal(every, sample_codes("neighbours", 200, 5, 2, codes, object_feature=feature))
+    two = sample_codes("neighbours", 200, 5, 2, codes, object_feature=feature, neighbours=2)
+    assert set(two[:, 0].tolist()) == {0.0, 1.0, 20.0, 21.0}  # objects 2 and 0, not 1
+    with pytest.raises(ValueError, match="at least 1"):
+        sample_codes("neighbours", 2, 0, 2, codes, object_feature=feature, neighbours=0)
 
 
 def test_neighbours_without_the_codes_objects_say_how_to_make_them() -> None:
@@ -124,3 +128,7 @@ def test_the_shipped_neighbours_prior_gives_the_mug_fuller_maps_than_the_standar
     assert (size["neighbours"] >= 10).all() and (size["standard"] < 10).sum() >= 3  # no near-empty map, against 5
     assert np.median(size["neighbours"]) > 2 * np.median(size["standard"])  # 161 against 53 points
     assert engine.resolve_prior("auto") == "neighbours"
+    nearest = engine.sample_latents(16, 0, "neighbours", mug, neighbours=1)
+    pool = np.isin(codes.object_index, codes.nearest_objects(engine._prepare(mug).condition.global_feat[0].numpy(), 1))
+    gap = np.abs(nearest[:, None] - codes.mu[pool][None]) / codes.std[pool][None]
+    assert (gap.max(-1).min(-1) < 6).all()  # each code lies near a map of the one nearest training object
