@@ -202,8 +202,8 @@ class SamplingConfig:
     one of the training objects most like this one) or 'auto' ('neighbours' where the weights' codes carry their
     objects, else 'standard')."""
     neighbour_objects: int = NEIGHBOUR_OBJECTS
-    """Training objects the 'neighbours' prior draws its maps from (the most similar first); more give more
-    varied grasps."""
+    """Training objects the 'neighbours' prior draws its maps from (the most similar first). More give slightly
+    more varied grasps that hold less often (val: 16 and 32 against 8, docs/results.md)."""
     refine: RefineConfig = DEFAULT_REFINE
     """Refinement of GraspNet's hands (mode pap, global or none; steps, learning rate, loss weights, selection)."""
 

@@ -33,7 +33,9 @@ LatentPriorChoice = Literal["auto", "standard", "training-codes", "neighbours"]
 ``standard`` (:func:`resolve_prior`)."""
 
 NEIGHBOUR_OBJECTS = 8
-"""Training objects the ``neighbours`` prior draws its maps from."""
+"""Training objects the ``neighbours`` prior draws its maps from. Chosen on val with the touch terms: 16 objects
+give E-GSR −2.8 points (−6.6 … +0.4, two draws pooled) and diversity +0.1 cm, 32 objects −5.3 points (one draw)
+(docs/results.md, "Keeping the contacts and drawing the codes of similar objects")."""
 
 TRAINING_CODES_FILE = "contact_latent_codes.safetensors"
 """Posterior means and standard deviations of training maps (``tools/latent_directions.py --codes N``)."""
