@@ -14,7 +14,7 @@ import tyro
 from c2g_core.allocator import keep_freed_memory
 from c2g_core.atomic import write_bytes_atomic
 from c2g_core.errors import ArgumentError, user_errors_as_one_line
-from c2g_core.pipeline import EngineConfig
+from c2g_core.pipeline import EngineConfig, SamplingConfig
 from c2g_core.refine import RefineConfig
 from c2g_core.scripts import help_text
 from c2g_viz.refinement_view import VIEWER_REFINE
@@ -62,6 +62,10 @@ class VizConfig:
     refine: RefineConfig = VIEWER_REFINE
     """Refinement settings of "Run refinement": the paper's plus a hand-in-object weight of 10 (the panel's
     initial "Steps" and "Hand-in-object weight"; the panel sets the mode and the selection rule)."""
+    best: SamplingConfig = SamplingConfig(rank_workers=None)
+    """What "Make best grasps" runs, with c2g generate's options: its default pipeline (num-grasps is the initial
+    "Grasps"; each click takes the next seed, starting at seed). A candidates of 1 is the paper's pipeline; prior
+    neighbours with refine.w-touch 2 and refine.w-hand-sdf 0.4 are the two changes that held best on val."""
     engine: Annotated[EngineConfig, tyro.conf.arg(name="")] = EngineConfig()
     """Weights and hand."""
 
@@ -103,13 +107,21 @@ def export_gif(cfg: VizConfig) -> Path:
     return out
 
 
+def session_config(cfg: VizConfig):
+    """The viewer session's settings that ``cfg`` gives."""
+    from c2g_viz.session import SessionConfig  # noqa: PLC0415
+
+    return SessionConfig(refine=cfg.refine, gif_frames=cfg.frames, gif_size=min(cfg.size, 512),
+                         gif_backend=cfg.renderer, max_upload_bytes=int(cfg.max_upload_mb * 1e6),
+                         num_points=cfg.engine.num_points, best=cfg.best)  # fmt: skip
+
+
 def serve(cfg: VizConfig) -> None:
     """Serve the viewer until Ctrl-C."""
     import viser  # noqa: PLC0415
 
     from c2g_core.geometry import resolve_object_path  # noqa: PLC0415
     from c2g_viz.app import ViewerApp, bundled_labels  # noqa: PLC0415
-    from c2g_viz.session import SessionConfig  # noqa: PLC0415
 
     if cfg.host not in LOOPBACK:
         log.warning("c2g-viz: listening on %s: anyone who can reach this machine can open the viewer and upload "
@@ -126,9 +138,7 @@ def serve(cfg: VizConfig) -> None:
         path = resolve_object_path(cfg.object)
         labels = bundled_labels()
         label = next((k for k, v in labels.items() if v == path.name and path.parent.name == "objects"), path.stem)
-    scfg = SessionConfig(refine=cfg.refine, gif_frames=cfg.frames, gif_size=min(cfg.size, 512),
-                         gif_backend=cfg.renderer, max_upload_bytes=int(cfg.max_upload_mb * 1e6),
-                         num_points=cfg.engine.num_points)  # fmt: skip
+    scfg = session_config(cfg)
     server = viser.ViserServer(host=cfg.host, port=cfg.port, label="c2g-viz", verbose=False)
     ViewerApp(server, engine, obj, label, scfg, seed_a=cfg.seed_a, seed_b=cfg.seed_b, shadows=cfg.shadows,
               object_source=str(path), results=results)  # fmt: skip

@@ -405,3 +405,22 @@ def test_make_best_grasps_fills_the_results_with_the_default_pipeline(engine, mu
     finally:
         s.close()
         server.stop()
+
+
+def test_the_command_line_sets_what_make_best_grasps_runs() -> None:
+    """`c2g-viz --best.*` takes c2g generate's pipeline options to "Make best grasps", and its hint names them."""
+    import tyro
+
+    from c2g_viz.cli import VizConfig, session_config
+    from c2g_viz.panels import best_grasps_hint
+
+    plain = session_config(tyro.cli(VizConfig, args=[]))
+    assert plain.best == SessionConfig().best and plain.best.rank_workers is None  # c2g generate's default
+    args = ["--best.prior", "neighbours", "--best.refine.w-touch", "2", "--best.refine.w-hand-sdf", "0.4",
+            "--best.num-grasps", "4"]  # fmt: skip
+    best = session_config(tyro.cli(VizConfig, args=args)).best
+    assert (best.prior, best.refine.w_touch, best.refine.w_hand_sdf, best.num_grasps) == ("neighbours", 2.0, 0.4, 4)
+    hint = best_grasps_hint(best)
+    assert "codes of similar training objects" in hint and "keeps the contacts" in hint
+    paper = session_config(tyro.cli(VizConfig, args=["--best.candidates", "1"])).best
+    assert best_grasps_hint(paper).startswith("The paper's pipeline")
