@@ -161,9 +161,10 @@ DEFAULT_RANK_RUNS = RANK_PERTURB.runs
 DEFAULT_PRIOR: LatentPriorChoice = "standard"
 """Where the default latent codes come from (``c2g generate``, ``GraspEngine.synthesize``, the viewer's "Make best
 grasps"): N(0, I), the paper's. With :data:`DEFAULT_REFINE`'s touch terms, the ``neighbours`` prior raises val E-GSR
-of one hand per grasp from 28.3 to 41.8 %, but the ranked default only by +3.5 points (−3.3 … +11.4) and with less
-diversity (docs/results.md, "Keeping the contacts and drawing the codes of similar objects"), so neither is a
-default yet (rule: a default changes on a paired val interval above zero). To switch both: "auto" here and
+of one hand per grasp from 28.3 to 41.8 %, but the ranked default only by +5.1 points (−1.2 … +12.7, two draws of
+the codes pooled) and with less diversity (3.7–3.8 against 4.0 cm; docs/results.md, "Keeping the contacts and
+drawing the codes of similar objects"), so neither is a default yet (rule: a default changes on a paired val
+interval above zero). To switch both: "auto" here and
 ``RefineConfig(w_touch=2.0, w_hand_sdf=0.4)`` below."""
 
 DEFAULT_REFINE = RefineConfig()
