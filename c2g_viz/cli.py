@@ -63,9 +63,9 @@ class VizConfig:
     """Refinement settings of "Run refinement": the paper's plus a hand-in-object weight of 10 (the panel's
     initial "Steps" and "Hand-in-object weight"; the panel sets the mode and the selection rule)."""
     best: SamplingConfig = SamplingConfig(rank_workers=None)
-    """What "Make best grasps" runs, with c2g generate's options: its default pipeline (num-grasps is the initial
-    "Grasps"; each click takes the next seed, starting at seed). A candidates of 1 is the paper's pipeline; prior
-    neighbours with refine.w-touch 2 and refine.w-hand-sdf 0.4 are the two changes that held best on val."""
+    """What "Make best grasps" runs, with c2g generate's options: its default pipeline (num-grasps is the panel's
+    initial "Grasps"; each click takes the next seed, starting at seed). A candidates of 1 is the paper's pipeline;
+    prior neighbours with refine.w-touch 2 and refine.w-hand-sdf 0.4 are the two changes that held best on val."""
     engine: Annotated[EngineConfig, tyro.conf.arg(name="")] = EngineConfig()
     """Weights and hand."""
 
