@@ -7,7 +7,7 @@ import logging
 import time
 import warnings
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import tyro
 
@@ -18,6 +18,9 @@ from c2g_core.pipeline import EngineConfig, SamplingConfig
 from c2g_core.refine import RefineConfig
 from c2g_core.scripts import help_text
 from c2g_viz.refinement_view import VIEWER_REFINE
+
+if TYPE_CHECKING:
+    from c2g_viz.session import SessionConfig
 
 help_text.install()
 log = logging.getLogger("c2g_viz")
@@ -107,7 +110,7 @@ def export_gif(cfg: VizConfig) -> Path:
     return out
 
 
-def session_config(cfg: VizConfig):
+def session_config(cfg: VizConfig) -> SessionConfig:
     """The viewer session's settings that ``cfg`` gives."""
     from c2g_viz.session import SessionConfig  # noqa: PLC0415
 
