@@ -68,7 +68,8 @@ class VizConfig:
     best: SamplingConfig = SamplingConfig(rank_workers=None)
     """What "Make best grasps" runs, with c2g generate's options: its default pipeline (num-grasps is the panel's
     initial "Grasps"; each click takes the next seed, starting at seed). A candidates of 1 is the paper's pipeline;
-    prior neighbours with refine.w-touch 2 and refine.w-hand-sdf 0.4 are the two changes that held best on val."""
+    prior neighbours with refine.w-touch 2 and refine.w-hand-sdf 0.4 are the two changes that make one hand per
+    grasp hold most often on val."""
     engine: Annotated[EngineConfig, tyro.conf.arg(name="")] = EngineConfig()
     """Weights and hand."""
 
