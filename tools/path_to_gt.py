@@ -8,7 +8,9 @@ that hand (t = 0) and the GT hand (t = 1): the translation linearly, the wrist a
 geodesic between the two rotations. Every hand on the path gets its mean vertex distance to the GT hand, its
 penetration volume and its robust hold rate (``--robust-runs`` perturbed simulations, gravity −z), and each t its
 E-GSR (mean hold rate, 0 at 5 cm³ or more). With ``--pap`` the hand at every t is also refined by PAP with the
-paper's settings, as `c2g eval`'s ``Ours (GT)`` row refines t = 0.
+paper's settings, as `c2g eval`'s ``Ours (GT)`` row refines t = 0. ``--blend wrist`` moves only the wrist
+(global rotation and translation) towards the GT hand and keeps GraspNet's fingers, ``--blend fingers`` only the
+fingers: at t = 1, which of the two GraspNet gets wrong.
 
 It answers the question the training runs leave open: GraspNet's mean vertex error on val is about 2.5 cm and its
 hands hold in about a quarter of the runs; is that error the reason, and how small would it have to be? Prints a
@@ -36,9 +38,10 @@ from c2g_core.pipeline import load_engine
 from c2g_core.structs import HandParams
 
 
-def blend_hands(a: HandParams, b: HandParams, t: float) -> HandParams:
+def blend_hands(a: HandParams, b: HandParams, t: float, parts: str = "all") -> HandParams:
     """The hand a fraction ``t`` of the way from ``a`` to ``b``: translation linear, every joint rotation along
-    its geodesic (``t`` = 0 gives ``a``, 1 gives ``b``)."""
+    its geodesic (``t`` = 0 gives ``a``, 1 gives ``b``). ``parts`` = ``"wrist"`` blends only the wrist (global
+    rotation and translation) and keeps ``a``'s fingers, ``"fingers"`` only the 15 finger joints."""
     rot_a = np.concatenate([a.global_orient.numpy()[:, None], a.hand_pose.numpy().reshape(-1, 15, 3)], axis=1)
     rot_b = np.concatenate([b.global_orient.numpy()[:, None], b.hand_pose.numpy().reshape(-1, 15, 3)], axis=1)
     flat_a, flat_b = rot_a.reshape(-1, 3), rot_b.reshape(-1, 3)
@@ -47,6 +50,10 @@ def blend_hands(a: HandParams, b: HandParams, t: float) -> HandParams:
         out[i] = Slerp([0.0, 1.0], Rotation.from_rotvec([flat_a[i], flat_b[i]]))(t).as_rotvec()
     out = out.reshape(rot_a.shape)
     transl = (1 - t) * a.transl.numpy() + t * b.transl.numpy()
+    if parts == "wrist":
+        out[:, 1:] = rot_a[:, 1:]
+    elif parts == "fingers":
+        out[:, 0], transl = rot_a[:, 0], a.transl.numpy()
     return HandParams.from_numpy(out[:, 0], out[:, 1:].reshape(len(out), 45), transl)
 
 
@@ -68,7 +75,7 @@ def main(args: argparse.Namespace) -> None:
         prep = prepare_or_none(obj.mesh, cfg.sim, perturb)
         hands, meta = [], []
         for t in ts:
-            params = blend_hands(ctx.gt_prediction.params, ctx.gt, t)
+            params = blend_hands(ctx.gt_prediction.params, ctx.gt, t, args.blend)
             for kind in kinds:
                 p = params if kind == "w/o PAP" else ctx.refine(ctx.gt_contact, params, "pap")
                 verts = engine.hand_vertices(p)
@@ -81,7 +88,8 @@ def main(args: argparse.Namespace) -> None:
         for m, v, r in zip(meta, pen.vol_cm3, rates):
             records.append({**m, "vol_cm3": float(v), "hold_rate": float(r)})
     summary = []
-    print(f"{len(objects)} {args.objects} objects, {args.grasps_per_object} GT grasps each, {args.robust_runs} runs\n")
+    print(f"{len(objects)} {args.objects} objects, {args.grasps_per_object} GT grasps each, {args.robust_runs} runs, "
+          f"blend: {args.blend}\n")
     print("| t | refinement | hands | vertex error to GT (cm) | Vol (cm³) | hold rate | E-GSR (%) |")
     print("|---:|---|---:|---:|---:|---:|---:|")
     for t in ts:
@@ -106,6 +114,8 @@ if __name__ == "__main__":
     ap.add_argument("--max-objects", type=int, default=None, help="only the first N objects (default all)")
     ap.add_argument("--t", type=float, nargs="+", default=[0.0, 0.25, 0.5, 0.75, 0.9, 1.0],
                     help="fractions of the way from GraspNet's hand to the GT hand (default 0 .25 .5 .75 .9 1)")
+    ap.add_argument("--blend", choices=["all", "wrist", "fingers"], default="all",
+                    help="what moves towards the GT hand: all (default), the wrist only, the finger joints only")
     ap.add_argument("--pap", action="store_true", help="also refine each hand on the path with PAP")
     ap.add_argument("--robust-runs", type=int, default=8, help="perturbed simulations per hand (default 8)")
     ap.add_argument("--workers", type=int, default=1, help="simulation processes (default 1)")
