@@ -95,3 +95,18 @@ def augment_batch(
     rot = random_rotations(b, cfg.rotation_deg, generator, "cpu").to(dev)
     shift = ((torch.rand(b, 3, generator=generator) * 2.0 - 1.0) * cfg.translation).to(dev)
     return transform_grasps(batch, rot, shift, wrist)
+
+
+def thin_contact(
+    contact: Float[Tensor, "batch num_points"], share: Float[Tensor, " batch"]
+) -> Float[Tensor, "batch num_points"]:
+    """Each map with only the ``share`` of its points ≥ 0.5 that have the highest contact kept (at least one; ties
+    at the cut are kept too), every other point set to 0; maps without a point ≥ 0.5 are returned unchanged.
+
+    GraspNet training uses it to show the network maps as sparse as the ContactCVAE's prior samples, with the GT
+    hand still the target (``GraspTrainConfig.thin_prob``)."""
+    n = (contact >= 0.5).sum(-1)
+    keep = (share.to(contact.dtype) * n).round().long().clamp(min=1, max=contact.shape[-1])
+    cut = contact.sort(dim=-1, descending=True).values.gather(-1, (keep - 1)[:, None])
+    cut = torch.where(n[:, None] > 0, cut, torch.full_like(cut, -math.inf))
+    return torch.where(contact >= cut, contact, torch.zeros_like(contact))

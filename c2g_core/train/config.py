@@ -137,6 +137,19 @@ class GraspTrainConfig(RunConfig):
     """Probability that a sample's input map is the ContactCVAE reconstruction instead of the GT map."""
     recon_use_mean: bool = False
     """Reconstruct from the posterior mean instead of a posterior sample."""
+    thin_prob: float = 0.0
+    """Probability that a sample's input map (GT or reconstructed) is thinned to a random share of its contact
+    points, those of highest contact, with the GT hand still the target (not in the paper; off by default). A GT
+    map thinned to the size of a prior sample loses half the hold of GraspNet's hands (docs/model_card.md)."""
+    thin_share: tuple[float, float] = (0.2, 1.0)
+    """Range of the share of a map's points at or above 0.5 that thinning keeps, drawn uniformly per sample."""
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.thin_prob <= 1.0:
+            raise ValueError(f"--thin-prob must be a probability in [0, 1], got {self.thin_prob}")
+        lo, hi = self.thin_share
+        if not 0.0 < lo <= hi <= 1.0:
+            raise ValueError(f"--thin-share must be two shares 0 < low <= high <= 1, got {self.thin_share}")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -26,7 +26,7 @@ from c2g_core.atomic import write_atomic
 from c2g_core.device import resolve_device
 from c2g_core.losses.total import total_loss
 from c2g_core.structs import GraspSample
-from c2g_core.train.augment import augment_batch, wrist_position
+from c2g_core.train.augment import augment_batch, thin_contact, wrist_position
 from c2g_core.train.config import AnyTrainConfig, GraspTrainConfig, TrainerConfig
 
 logger = logging.getLogger(__name__)
@@ -195,6 +195,17 @@ class Trainer:
             ).float()
         return batch._replace(contact=batch.contact.index_copy(0, rows, rec.to(batch.contact.dtype)))
 
+    def _thin_contact(self, batch: GraspSample, gen: torch.Generator) -> GraspSample:
+        cfg = self.cfg
+        if not isinstance(cfg, GraspTrainConfig) or cfg.thin_prob <= 0:
+            return batch
+        b = batch.contact.shape[0]
+        rows = torch.rand(b, generator=gen) < cfg.thin_prob
+        lo, hi = cfg.thin_share
+        share = lo + (hi - lo) * torch.rand(b, generator=gen)
+        thinned = thin_contact(batch.contact, share.to(batch.contact.device))
+        return batch._replace(contact=torch.where(rows.to(batch.contact.device)[:, None], thinned, batch.contact))
+
     def _save(self, epoch: int) -> Path | None:
         if not self.is_main:
             return None
@@ -240,6 +251,7 @@ class Trainer:
         batch = subsample_points(batch, tc.num_points, gen)
         batch = augment_batch(batch, self.wrist, tc.augment, gen)
         batch = self._mix_contact(batch, gen)
+        batch = self._thin_contact(batch, gen)
         self.model.train()
         saved = [b.detach().clone() for b in self.model.buffers()]  # BN statistics, restored if the step is skipped
         with self._autocast():

@@ -2,7 +2,14 @@ import torch
 
 from c2g_core.networks.hand_head import params_to_rotmats
 from c2g_core.structs import GraspSample
-from c2g_core.train.augment import AugmentConfig, augment_batch, random_rotations, transform_grasps, wrist_position
+from c2g_core.train.augment import (
+    AugmentConfig,
+    augment_batch,
+    random_rotations,
+    thin_contact,
+    transform_grasps,
+    wrist_position,
+)
 from tests.core.shared_hand import cached_default_hand
 
 
@@ -51,3 +58,17 @@ def test_augment_batch_is_seeded_and_translation_bounded():
     delta = a.points - batch.points
     assert float(delta.abs().max()) <= 0.01 + 1e-6
     assert augment_batch(batch, wrist_position(hand), AugmentConfig(enabled=False)) is batch
+
+
+def test_thinning_keeps_the_highest_share_of_the_contact_points():
+    contact = torch.tensor([
+        [0.9, 0.1, 0.6, 0.8, 0.5, 0.0, 0.7, 0.3],  # 5 points >= 0.5
+        [0.2, 0.1, 0.0, 0.4, 0.3, 0.0, 0.1, 0.3],  # none: unchanged
+        [1.0, 1.0, 1.0, 0.2, 0.0, 0.0, 0.0, 0.0],  # a tie at the cut keeps all three
+    ])  # fmt: skip
+    out = thin_contact(contact, torch.tensor([0.4, 0.4, 0.4]))
+    assert torch.equal(out[0], contact[0] * torch.tensor([1.0, 0, 0, 1, 0, 0, 0, 0]))  # round(0.4 * 5) = 2 highest
+    assert torch.equal(out[1], contact[1])
+    assert torch.equal(out[2], contact[2] * (contact[2] >= 1.0))
+    assert torch.equal(thin_contact(contact, torch.ones(3)), contact * ((contact >= 0.5) | (contact[:, :1] < 0.5)))
+    assert int((thin_contact(contact, torch.full((3,), 0.01))[0] > 0).sum()) == 1  # at least one point

@@ -195,6 +195,27 @@ def test_only_the_picked_rows_are_reconstructed(tmp_path, data):
     assert trainer._mix_contact(batch, torch.Generator().manual_seed(0)) is batch
 
 
+def test_thinning_picks_rows_and_leaves_the_rest(tmp_path, data):
+    from c2g_core.networks.graspnet import GraspNet
+    from c2g_core.train.augment import thin_contact
+
+    cfg = dataclasses.replace(_cfg(GRASP_PRESETS, tmp_path / "g"), thin_prob=0.5, thin_share=(0.3, 0.3))
+    trainer = Trainer(cfg, GraspNet(cfg.model, cached_default_hand()), *data)
+    batch = next(iter(trainer._loader(data[0], [[0, 1, 2, 3]])))
+    batch = batch._replace(contact=torch.rand_like(batch.contact))
+    draw = lambda s: torch.rand(4, generator=torch.Generator().manual_seed(s)) < 0.5  # noqa: E731  # _thin_contact's
+    seed = next(s for s in range(100) if 0 < int(draw(s).sum()) < 4)
+    picked = draw(seed)
+    out = trainer._thin_contact(batch, torch.Generator().manual_seed(seed))
+    want = thin_contact(batch.contact, torch.full((4,), 0.3))
+    for i in range(4):
+        assert torch.equal(out.contact[i], want[i] if picked[i] else batch.contact[i])
+    trainer.cfg = dataclasses.replace(cfg, thin_prob=0.0)
+    assert trainer._thin_contact(batch, torch.Generator().manual_seed(0)) is batch
+    with pytest.raises(ValueError, match="thin-share"):
+        dataclasses.replace(cfg, thin_share=(0.5, 0.2))
+
+
 def test_cli_help_and_smoke(tmp_path):
     run = lambda *a: subprocess.run([sys.executable, "-m", "c2g_core.scripts.train", *a],  # noqa: E731
                                     capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
