@@ -140,7 +140,8 @@ class GraspTrainConfig(RunConfig):
     thin_prob: float = 0.0
     """Probability that a sample's input map (GT or reconstructed) is thinned to a random share of its contact
     points, those of highest contact, with the GT hand still the target (not in the paper; off by default). A GT
-    map thinned to the size of a prior sample loses half the hold of GraspNet's hands (docs/model_card.md)."""
+    map thinned to the size of a prior sample loses half the hold of GraspNet's hands; a short fine-tune with 0.5
+    made the hands hold back and hold less (docs/model_card.md)."""
     thin_share: tuple[float, float] = (0.2, 1.0)
     """Range of the share of a map's points at or above 0.5 that thinning keeps, drawn uniformly per sample."""
 
