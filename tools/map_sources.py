@@ -34,7 +34,7 @@ from c2g_core.evaluation import EvalConfig, RowContext
 from c2g_core.evaluation.objects import resolve_objects
 from c2g_core.metrics import measure_penetration
 from c2g_core.metrics.robust import PerturbConfig, RobustJob, prepare_or_none, robust_batch
-from c2g_core.metrics.success import MAX_VOL_CM3
+from c2g_core.metrics.success import expected_success_rate
 from c2g_core.pipeline import load_engine
 
 SOURCES = ("gt", "reconstruction", "gt, thinned", "prior", "neighbours")
@@ -102,7 +102,7 @@ def main(args: argparse.Namespace) -> None:
             rs = [r for r in records if r["source"] == name and r["kind"] == kind]
             pts, dc, vol, hold = (np.array([r[c] for r in rs]) for c in ("map_points", "dice_gt", "vol_cm3",
                                                                           "hold_rate"))  # fmt: skip
-            egsr = 100 * np.where(vol < MAX_VOL_CM3, hold, 0.0).mean()
+            egsr = expected_success_rate(vol, hold)
             row = {"source": name, "kind": kind, "hands": len(rs), "median_points": float(np.median(pts)),
                    "dice_gt": float(np.nanmean(dc)) if np.isfinite(dc).any() else None,
                    "vol_cm3": float(vol.mean()), "hold_rate": float(hold.mean()), "egsr_pct": float(egsr)}  # fmt: skip

@@ -33,7 +33,7 @@ from c2g_core.evaluation import EvalConfig, RowContext
 from c2g_core.evaluation.objects import resolve_objects
 from c2g_core.metrics import measure_penetration
 from c2g_core.metrics.robust import PerturbConfig, RobustJob, prepare_or_none, robust_batch
-from c2g_core.metrics.success import MAX_VOL_CM3
+from c2g_core.metrics.success import expected_success_rate
 from c2g_core.pipeline import load_engine
 from c2g_core.structs import HandParams
 
@@ -96,7 +96,7 @@ def main(args: argparse.Namespace) -> None:
         for kind in kinds:
             rs = [r for r in records if r["t"] == t and r["kind"] == kind]
             err, vol, hold = (np.array([r[k] for r in rs]) for k in ("err_cm", "vol_cm3", "hold_rate"))
-            egsr = 100 * np.where(vol < MAX_VOL_CM3, hold, 0.0).mean()
+            egsr = expected_success_rate(vol, hold)
             row = {"t": t, "kind": kind, "hands": len(rs), "err_cm": float(err.mean()), "vol_cm3": float(vol.mean()),
                    "hold_rate": float(hold.mean()), "egsr_pct": float(egsr)}  # fmt: skip
             summary.append(row)
