@@ -14,19 +14,22 @@ a rebuild costs about three plain searches.
 Every call returns what :func:`~c2g_core.geometry.nn.nearest_points` with ``max_distance=cutoff`` returns for the
 same positions: the candidates are ranked in float64, as the KD-tree ranks them (ranking them in float32 once picked
 another of two vertices at nearly the same distance, and 200 refinement steps amplified that to millimetres).
-Among candidates at exactly the same float64 distance the lowest index wins.
+Among candidates at exactly the same float64 distance the lowest index wins (the tree may pick another of vertices
+at exactly the same distance; a hand's vertices are distinct, and no such tie has come up).
+
+Since the fresh search became pykdtree's tree (2026-12-25) the lists no longer pay for refinement
+(``RefineConfig.neighbour_lists`` is off by default; docs/performance.md, "One thread, a faster tree"); they stay
+for a slower search.
 """
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import torch
 from jaxtyping import Float
-from scipy.spatial import cKDTree
 from torch import Tensor
 
+from c2g_core.geometry._pykdtree import KDTree
 from c2g_core.geometry.nn import NearestResult, gather_points, nearest_points
 
 DEFAULT_SKIN_M = 0.002
@@ -36,6 +39,31 @@ FAST_MOVER_CALLS = 3
 """An element whose lists go stale within this many calls of being built is a fast mover ..."""
 FRESH_CALLS = 10
 """... and is searched afresh for this many calls before its lists are built again."""
+
+
+CANDIDATES = 32
+"""Candidates a rebuild asks the tree for at first; rows with more within their radius ask again for twice as many."""
+
+
+def _within(tree: KDTree, query: np.ndarray, radius: np.ndarray, num_ref: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every reference point of ``tree`` within ``radius[i]`` of ``query[i]``: their indices, row after row, and the
+    count per row (what scipy's ``query_ball_point`` returns, as two flat arrays instead of Python lists)."""
+    refs = np.zeros((len(query), 0), dtype=np.int64)
+    keep = np.zeros((len(query), 0), dtype=bool)
+    rows = np.arange(len(query))
+    k = min(CANDIDATES, num_ref)
+    while len(rows):
+        dist, ids = tree.query(query[rows], k=k, distance_upper_bound=float(radius[rows].max()) * (1 + 1e-9))
+        dist, ids = dist.reshape(len(rows), k), ids.reshape(len(rows), k).astype(np.int64)
+        inside = dist <= radius[rows, None] * (1 + 1e-9)  # a hair wider: extra candidates are harmless
+        if refs.shape[1] < k:
+            pad = k - refs.shape[1]
+            refs = np.pad(refs, ((0, 0), (0, pad)))
+            keep = np.pad(keep, ((0, 0), (0, pad)))
+        refs[rows, :k], keep[rows, :k] = ids, inside
+        full = inside[:, -1] & (k < num_ref)  # all k inside: there may be more
+        rows, k = rows[full], min(2 * k, num_ref)
+    return refs[keep], keep.sum(1)
 
 
 class NeighbourList:
@@ -129,15 +157,13 @@ class NeighbourList:
 
         def build(b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             q, r = self._query64[b], ref64[b]
-            tree = cKDTree(r, balanced_tree=False, compact_nodes=False)
+            tree = KDTree(r)
             d0, _ = tree.query(q, k=1, distance_upper_bound=cut + skin)
             active = np.flatnonzero(np.isfinite(d0))
-            cand = tree.query_ball_point(q[active], d0[active] + 2 * skin, return_sorted=False)
-            counts = np.fromiter((len(c) for c in cand), np.int64, len(cand))
-            refs = np.fromiter(itertools.chain.from_iterable(cand), np.int64, int(counts.sum()))
+            refs, counts = _within(tree, q[active], d0[active] + 2 * skin, n)
             return active, np.repeat(active, counts), refs
 
-        built = [build(b) for b in stale]  # one after the other: faster than threads here (the lists hold the GIL)
+        built = [build(b) for b in stale]
         for b, (active, q_of_pair, r_of_pair) in zip(stale, built):
             q_global = torch.from_numpy(q_of_pair + b * m)
             q_xyz = self._query_flat64.index_select(0, q_global).T.contiguous()

@@ -1,9 +1,9 @@
 """Memory-bounded nearest neighbours between batched point sets (torch).
 
-The search runs without autograd: on the CPU with a KD-tree per batch element (scipy), otherwise in chunks of
-query points so that no distance block has more than ``max_block`` entries. The distances are then recomputed
-from the gathered neighbours, so gradients flow to both point sets (the neighbour choice itself is piecewise
-constant).
+The search runs without autograd: on the CPU with a KD-tree per batch element (pykdtree, in float64), otherwise
+in chunks of query points so that no distance block has more than ``max_block`` entries. The distances are then
+recomputed from the gathered neighbours, so gradients flow to both point sets (the neighbour choice itself is
+piecewise constant).
 """
 
 from __future__ import annotations
@@ -14,8 +14,9 @@ from typing import NamedTuple
 import numpy as np
 import torch
 from jaxtyping import Float, Int
-from scipy.spatial import cKDTree
 from torch import Tensor
+
+from c2g_core.geometry._pykdtree import KDTree
 
 DEFAULT_MAX_BLOCK = 1 << 24
 """Default largest number of entries in one ``batch x chunk x num_ref`` distance block (64 MB at float32)."""
@@ -100,23 +101,33 @@ def knn(
     return _refine_distances(query, ref, idx, k)
 
 
+def tree_query(ref: np.ndarray, query: np.ndarray, k: int, max_distance: float = np.inf) -> np.ndarray:
+    """Indices (N, k) of the ``k`` nearest rows of ``ref`` (M, 3) for each row of ``query`` (N, 3), nearest first,
+    from a KD-tree built for this call; ``M`` where fewer than ``k`` lie within ``max_distance``.
+
+    Both arrays are float64, so the tree ranks in float64: the answer is the brute force's (up to which of exactly
+    tied points it picks; ``tests/core/geometry/test_nn.py``). pykdtree builds a tree over a hand's vertices in
+    about a third of the time of scipy's ``cKDTree`` and answers about twice as fast."""
+    bound = None if not np.isfinite(max_distance) else float(max_distance)
+    _, ids = KDTree(ref).query(query, k=k, distance_upper_bound=bound)
+    ids = np.asarray(ids, dtype=np.int64).reshape(query.shape[0], k)
+    return np.minimum(ids, ref.shape[0])
+
+
 def _kdtree_indices(query: Tensor, ref: Tensor, k: int, max_distance: float = np.inf) -> Tensor:
-    """Indices (B, N, k) of the ``k`` nearest reference points, one scipy KD-tree per batch element.
+    """Indices (B, N, k) of the ``k`` nearest reference points, one KD-tree per batch element.
 
     Points with no reference point within ``max_distance`` get the index ``num_ref``.
     """
-    q = query.to(torch.float64).numpy()
-    r = ref.to(torch.float64).numpy()
+    q = np.ascontiguousarray(query.to(torch.float64).numpy())
+    r = np.ascontiguousarray(ref.to(torch.float64).numpy())
     out = np.empty((q.shape[0], q.shape[1], k), dtype=np.int64)
 
     def search(b: int) -> None:
-        # Unbalanced, non-compact trees build ~1.5x faster and answer as fast for a few thousand points.
-        tree = cKDTree(r[b], balanced_tree=False, compact_nodes=False)
-        _, ids = tree.query(q[b], k=k, distance_upper_bound=max_distance)
-        out[b] = np.asarray(ids).reshape(q.shape[1], k)
+        out[b] = tree_query(r[b], q[b], k, max_distance)
 
     threads = min(q.shape[0], torch.get_num_threads())
-    if threads > 1:  # scipy releases the GIL while it searches: one batch element per torch thread
+    if threads > 1:  # the tree releases the GIL while it searches: one batch element per thread
         with ThreadPoolExecutor(threads) as pool:
             list(pool.map(search, range(q.shape[0])))
     else:

@@ -13,10 +13,11 @@ that stay keep their Adam moments and neighbour lists, so they refine exactly as
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Literal
 
 import numpy as np
@@ -96,12 +97,16 @@ class RefineConfig:
     """Object points farther than this from every hand vertex are outside the hand, without a full search (must
     exceed the hand's half-thickness: the default hand's deepest interior point is 2.0 cm from a vertex). None
     searches every point."""
-    neighbour_lists: bool = True
+    neighbour_lists: bool = False
     """Answer the losses' nearest-vertex searches from neighbour lists that are rebuilt only when a grasp's hand has
-    moved more than the skin (exactly the answer of a fresh search at every step, faster; docs/performance.md).
-    False: search afresh at every step."""
+    moved more than the skin (exactly the answer of a fresh search at every step). Off by default: since the fresh
+    search is pykdtree's KD-tree the lists no longer beat it (docs/performance.md, "One thread, a faster tree")."""
     skin_m: float = DEFAULT_SKIN_M
     """How far (metres) the hand may move before a grasp's neighbour lists are rebuilt."""
+    cpu_threads: int | None = 1
+    """torch threads while refining on the CPU (torch's setting is restored afterwards). A step's operators are too
+    small to share: on 2 threads 16 grasps refine 1.1–1.3× slower than on 1, at 2.5× the CPU time, in
+    docs/performance.md ("One thread, a faster tree"). None: torch's setting."""
     settle_stop: bool = True
     """Stop refining a grasp once it has settled: when no vertex of its hand moved more than `settle_m` over the
     last `settle_window` steps, its parameters are final and it leaves the batch, so the steps left cost less. The
@@ -363,6 +368,49 @@ class _Recorder:
         )  # fmt: skip
 
 
+def _refine_steps(run: _Active, steps: int, hand: HandModel, sdf: SdfGrid, cfg: RefineConfig, record: bool,
+                  final: list[Tensor], diverged: Tensor,
+                  observe: Callable[[_Active, int, dict[str, Tensor], Tensor], None]) -> None:  # fmt: skip
+    """The Adam steps, with the settle checks; every grasp's parameters end in ``final``."""
+    terms, verts = run.loss_terms(hand, sdf, cfg, record)
+    observe(run, 0, terms, verts)
+    settled_at = verts.detach()
+    clear = terms["penetration"].detach() == 0  # no object point inside the hand at any step since the last check
+    for step in range(steps):
+        if cfg.lr_schedule == "cosine":  # from lr down to 0 over `steps`
+            run.set_lr(cfg.lr * 0.5 * (1.0 + math.cos(math.pi * step / steps)))
+        run.step(_weighted(terms, cfg), step)
+        terms, verts = run.loss_terms(hand, sdf, cfg, record)
+        observe(run, step + 1, terms, verts)
+        clear &= terms["penetration"].detach() == 0
+        if cfg.settle_stop and (step + 1) % cfg.settle_window == 0 and step + 1 < steps:
+            settled = (verts.detach() - settled_at).norm(dim=-1).amax(dim=1) <= cfg.settle_m
+            if cfg.clear_stop:
+                settled |= clear
+            if bool(settled.all()):
+                break
+            if bool(settled.any()):
+                run.write_back(final, diverged, settled)
+                run = run.without(settled)
+                # the next step's loss must hang off the new leaves, so it is evaluated again on the grasps left
+                terms, verts = run.loss_terms(hand, sdf, cfg, record)
+            settled_at = verts.detach()
+            clear = terms["penetration"].detach() == 0
+    run.write_back(final, diverged, torch.ones(len(run.ids), dtype=torch.bool, device=run.ids.device))
+
+
+@contextlib.contextmanager
+def _torch_threads(threads: int | None) -> Iterator[None]:
+    """torch with ``threads`` CPU threads inside the block (None: as it is), restored afterwards."""
+    before = torch.get_num_threads()
+    if threads is not None:
+        torch.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
 def refine_grasp(
     hand: HandModel,
     params: HandParams,
@@ -414,6 +462,8 @@ def refine_grasp(
         raise ValueError(f"unknown lr_schedule {cfg.lr_schedule!r}; use 'constant' or 'cosine'")
     if cfg.settle_window < 1:
         raise ValueError(f"settle_window must be >= 1, got {cfg.settle_window}")
+    if cfg.cpu_threads is not None and cfg.cpu_threads < 1:
+        raise ValueError(f"RefineConfig.cpu_threads must be >= 1 or None, got {cfg.cpu_threads}")
     if cfg.clear_stop and not cfg.settle_stop:
         raise ValueError("RefineConfig.clear_stop works through the settle checks: it needs settle_stop=True "
                          "(drop --refine.no-settle-stop)")
@@ -424,7 +474,7 @@ def refine_grasp(
     recorder = _Recorder(hand, sdf, cfg, blocks, points) if record else None
     shown: dict[str, Tensor] = {}  # every grasp's latest loss terms (a grasp that left keeps its last ones)
 
-    def _observe(step: int, terms: dict[str, Tensor], verts: Tensor) -> None:
+    def _observe(run: _Active, step: int, terms: dict[str, Tensor], verts: Tensor) -> None:
         if recorder is None and on_step is None:
             return
         for name, value in terms.items():
@@ -436,31 +486,8 @@ def refine_grasp(
         if on_step is not None and step > 0:
             on_step(step, HandParams(*params_now), dict(shown))
 
-    terms, verts = run.loss_terms(hand, sdf, cfg, record)
-    _observe(0, terms, verts)
-    settled_at = verts.detach()
-    clear = terms["penetration"].detach() == 0  # no object point inside the hand at any step since the last check
-    for step in range(steps):
-        if cfg.lr_schedule == "cosine":  # from lr down to 0 over `steps`
-            run.set_lr(cfg.lr * 0.5 * (1.0 + math.cos(math.pi * step / steps)))
-        run.step(_weighted(terms, cfg), step)
-        terms, verts = run.loss_terms(hand, sdf, cfg, record)
-        _observe(step + 1, terms, verts)
-        clear &= terms["penetration"].detach() == 0
-        if cfg.settle_stop and (step + 1) % cfg.settle_window == 0 and step + 1 < steps:
-            settled = (verts.detach() - settled_at).norm(dim=-1).amax(dim=1) <= cfg.settle_m
-            if cfg.clear_stop:
-                settled |= clear
-            if bool(settled.all()):
-                break
-            if bool(settled.any()):
-                run.write_back(final, diverged, settled)
-                run = run.without(settled)
-                # the next step's loss must hang off the new leaves, so it is evaluated again on the grasps left
-                terms, verts = run.loss_terms(hand, sdf, cfg, record)
-            settled_at = verts.detach()
-            clear = terms["penetration"].detach() == 0
-    run.write_back(final, diverged, torch.ones(len(run.ids), dtype=torch.bool, device=device))
+    with _torch_threads(cfg.cpu_threads if device.type == "cpu" else None):
+        _refine_steps(run, steps, hand, sdf, cfg, record, final, diverged, _observe)
     out = HandParams(global_orient=final[0], hand_pose=final[1], transl=final[2])
     traj = recorder.trajectory(steps) if recorder is not None else None
     return RefineResult(params=out, active_blocks=blocks, diverged=diverged, trajectory=traj)

@@ -269,39 +269,50 @@ def bench_ranking(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
 
 
 def bench_pap_batched(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
-    """PAP on 16 grasps batched vs the same 16 one after another with batch size 1 (the official code's way), and
-    both with a fresh nearest-vertex search at every step instead of the neighbour lists (the same result)."""
+    """PAP on 16 grasps batched against the same 16 one after another with batch size 1 (the official code's way);
+    and the batch on torch's threads instead of one (``--refine.cpu-threads``), and with the neighbour lists (both
+    the defaults until 2026-12-25), to show what each buys. Interleaved repeats; ratios of the medians."""
     k, steps = (2, 2) if cfg.quick else (cfg.pap_grasps, cfg.steps)
     contact = engine.decode_contact(obj, engine.sample_latents(k, seed=2))
     pred = engine.predict_grasp(obj, contact)
-    lists = dataclasses.replace(cfg.refine, mode="pap", steps=steps)  # the default: neighbour lists
-    fresh = dataclasses.replace(lists, neighbour_lists=False)
+    base = dataclasses.replace(cfg.refine, mode="pap", steps=steps)
+    ways = {"batched": base, "torch_threads": dataclasses.replace(base, cpu_threads=None),
+            "lists": dataclasses.replace(base, neighbour_lists=True)}  # fmt: skip
 
-    def one(i: int, cfg_: RefineConfig) -> HandParams:
+    def one(i: int) -> HandParams:
         p = pred.params
         sub = HandParams(p.global_orient[i : i + 1], p.hand_pose[i : i + 1], p.transl[i : i + 1])
-        return engine.refine(obj, contact[i : i + 1], sub, record=False, cfg=cfg_).params
+        return engine.refine(obj, contact[i : i + 1], sub, record=False, cfg=base).params
 
-    def batched(cfg_: RefineConfig, out: list[HandParams]) -> Callable[[], None]:
-        return lambda: out.append(engine.refine(obj, contact, pred.params, record=False, cfg=cfg_).params)
+    def serial() -> HandParams:
+        done = [one(i) for i in range(k)]
+        return HandParams(*(torch.cat([getattr(x, n) for x in done]) for n in ("global_orient", "hand_pose", "transl")))
 
-    done: list[HandParams] = []
-    done_fresh: list[HandParams] = []
-    serial: list[list[HandParams]] = []
-    t_b = time_calls(batched(lists, done), 1)
-    t_f = time_calls(batched(fresh, done_fresh), 1, warmup=0)
-    t_s = time_calls(lambda: serial.append([one(i, lists) for i in range(k)]), 1, warmup=0)
-    t_sf = time_calls(lambda: [one(i, fresh) for i in range(k)], 1, warmup=0)
+    engine.refine(obj, contact, pred.params, record=False, cfg=base)  # warm
+    times: dict[str, list[float]] = {name: [] for name in [*ways, "serial"]}
+    cpu: dict[str, list[float]] = {name: [] for name in ways}  # CPU time of the process, all threads
+    out: dict[str, HandParams] = {}
+    for _ in range(1 if cfg.quick else 3):
+        for name, way in ways.items():
+            t, c = time.perf_counter(), time.process_time()
+            out[name] = engine.refine(obj, contact, pred.params, record=False, cfg=way).params
+            times[name].append(time.perf_counter() - t)
+            cpu[name].append(time.process_time() - c)
+        t = time.perf_counter()
+        out["serial"] = serial()
+        times["serial"].append(time.perf_counter() - t)
+    med = {name: statistics.median(v) for name, v in times.items()}
 
-    def diff(a: HandParams, b: HandParams) -> float:
-        return max(float((getattr(a, n) - getattr(b, n)).abs().max()) for n in ("global_orient", "hand_pose", "transl"))
+    def diff(a: str, b: str) -> float:
+        return max(float((getattr(out[a], n) - getattr(out[b], n)).abs().max())
+                   for n in ("global_orient", "hand_pose", "transl"))  # fmt: skip
 
-    s = HandParams(*(torch.cat([getattr(x, n) for x in serial[-1]]) for n in ("global_orient", "hand_pose", "transl")))
-    return {"grasps": k, "steps": steps, "batched": _stats(t_b), "serial": _stats(t_s), "ratio": t_s[0] / t_b[0],
-            "max_abs_param_diff": diff(done[-1], s), "batched_fresh_search": _stats(t_f),
-            "lists_speedup": t_f[0] / t_b[0], "lists_vs_fresh_max_abs_param_diff": diff(done[-1], done_fresh[-1]),
-            "serial_fresh_search": _stats(t_sf), "serial_lists_speedup": t_sf[0] / t_s[0],
-            "target": "ratio >= 6, same results"}  # fmt: skip
+    return {"grasps": k, "steps": steps, **{name: _stats(v) for name, v in times.items()},
+            "cpu_s": {name: statistics.median(v) for name, v in cpu.items()},
+            "ratio": med["serial"] / med["batched"], "one_thread_speedup": med["torch_threads"] / med["batched"],
+            "lists_speedup": med["batched"] / med["lists"], "max_abs_param_diff": diff("batched", "serial"),
+            "threads_max_abs_param_diff": diff("batched", "torch_threads"),
+            "lists_max_abs_param_diff": diff("batched", "lists"), "target": "ratio >= 6, same results"}  # fmt: skip
 
 
 def _penetrating_hands(engine: Any, obj: Any, k: int) -> np.ndarray:

@@ -104,3 +104,32 @@ def test_bounded_search_is_exact_inside_the_bound(num_query: int) -> None:
     g_bound = torch.autograd.grad(torch.where(near, bound.dists, 0.0).sum(), (q, r))
     for a, b in zip(g_exact, g_bound, strict=True):
         torch.testing.assert_close(a, b)
+
+
+def test_tree_search_on_a_hand_is_the_float64_brute_force_answer() -> None:
+    """The refinement's case: object points against a posed hand's vertices, bounded at 3 cm. The KD-tree gives the
+    float64 brute force's nearest vertex. (At an exact float64 tie it may pick either vertex: a duplicated vertex
+    below; the hands' vertices are distinct.)"""
+    from c2g_core.geometry import load_object
+    from c2g_core.hand import default_hand
+
+    hand = default_hand()
+    g = torch.Generator().manual_seed(5)
+    with torch.no_grad():
+        verts = hand(0.3 * torch.randn(2, 3, generator=g), 0.3 * torch.randn(2, 45, generator=g)).vertices
+    verts = torch.cat([verts, verts[:, :1]], dim=1)  # the last vertex repeats the first
+    points = torch.as_tensor(load_object("sphere").points, dtype=torch.float32)[None].expand(2, -1, -1)
+    points = 2.5 * points + verts.mean(1, keepdim=True)  # a 15 cm ball round the hand
+    points = torch.cat([verts[:, :1] + 0.001, points], dim=1)  # a point nearest the duplicated vertex
+    got = nearest_points(points, verts, max_distance=0.03)
+    d2 = ((points.double()[:, :, None] - verts.double()[:, None]) ** 2).sum(-1)
+    least = d2.min(-1).values
+    first = torch.where(d2 == least[..., None], torch.arange(d2.shape[-1]), d2.shape[-1]).min(-1).values
+    near = least <= 0.03**2
+    assert 0 < int(near.sum()) < near.numel()
+    tie = torch.zeros_like(near)
+    tie[:, 0] = True
+    assert torch.equal(got.idx[near & ~tie], first[near & ~tie])
+    assert set(got.idx[:, 0].tolist()) <= {0, verts.shape[1] - 1}  # the tie: either copy of the vertex
+    assert torch.isinf(got.dists[~near]).all()
+    torch.testing.assert_close(got.dists[near].double(), least[near].sqrt(), rtol=0, atol=1e-7)

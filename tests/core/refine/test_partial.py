@@ -81,6 +81,32 @@ def test_batched_equals_one_by_one(scene) -> None:
     torch.testing.assert_close(both.params.transl[1:], one.params.transl, atol=1e-7, rtol=0)
 
 
+def test_refinement_runs_torch_on_one_thread_and_restores_it(scene, monkeypatch) -> None:
+    """``cpu_threads`` (default 1) is torch's thread count while the losses run; torch's own setting comes back
+    afterwards, and the hands are those refined on torch's threads (to float rounding)."""
+    import c2g_core.refine.partial as partial
+
+    hand, sdf, points, params, contact = scene
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    seen: list[int] = []
+    terms = partial._loss_terms
+    monkeypatch.setattr(partial, "_loss_terms", lambda *a: seen.append(torch.get_num_threads()) or terms(*a))
+    try:
+        cfg = RefineConfig(steps=10, mode="global")
+        one = refine_grasp(hand, params, points, contact, sdf, cfg)
+        assert set(seen) == {1} and torch.get_num_threads() == 2
+        seen.clear()
+        own = refine_grasp(hand, params, points, contact, sdf, dataclasses.replace(cfg, cpu_threads=None))
+        assert set(seen) == {2}
+    finally:
+        torch.set_num_threads(before)
+    for name in ("global_orient", "hand_pose", "transl"):
+        torch.testing.assert_close(getattr(one.params, name), getattr(own.params, name), rtol=0, atol=1e-6)
+    with pytest.raises((ValueError, TypeError), match="cpu_threads"):
+        refine_grasp(hand, params, points, contact, sdf, RefineConfig(steps=1, cpu_threads=0))
+
+
 def test_none_mode_and_nan_safety(scene) -> None:
     hand, sdf, points, params, contact = scene
     res = refine_grasp(hand, params, points, contact, sdf, RefineConfig(mode="none"))

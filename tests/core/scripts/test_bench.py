@@ -50,6 +50,7 @@ def test_comparisons_give_the_same_values(report) -> None:
     assert check["cold_vhacd"]["median_s"] > 0 and check["cached_vhacd"]["median_s"] > 0
     pap = items["pap_batched"]
     assert pap["ratio"] > 0 and pap["max_abs_param_diff"] < 1e-4
+    assert pap["threads_max_abs_param_diff"] < 1e-4 and pap["lists_max_abs_param_diff"] == 0.0  # the lists are exact
     hand = items["hand_layer"]
     if "smplx" in hand:
         assert hand["max_abs_diff_m"] < 1e-5 and hand["ratio"] > 0
