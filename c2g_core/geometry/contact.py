@@ -67,6 +67,7 @@ def compute_contact_map(
     max_block: int = DEFAULT_MAX_BLOCK,
     cutoff_m: float | None = None,
     search: NeighbourList | None = None,
+    maybe_near: Bool[Tensor, "batch num_points"] | None = None,
 ) -> Float[Tensor, "batch num_points"]:
     """Compute the contact value of each object point from its nearest hand vertex.
 
@@ -80,6 +81,9 @@ def compute_contact_map(
             :func:`contact_cutoff`, past which :func:`remove_noise` zeroes the value anyway.
         search: A neighbour list over ``points`` against the selected vertices (same answer, faster for a hand that
             moved a little since the last call); its cut-off replaces ``cutoff_m``.
+        maybe_near: With ``cutoff_m``: the points that may be within it; the others get contact 0 without a
+            search (e.g. the points whose nearest vertex of all the hand's is beyond it, when ``vert_ids`` selects
+            a subset).
 
     Returns:
         ``1 - tanh(100 d)`` per object point, differentiable w.r.t. points and hand vertices.
@@ -87,7 +91,8 @@ def compute_contact_map(
     ref = hand_verts if vert_ids is None else hand_verts.index_select(1, vert_ids.reshape(-1))
     if search is not None:
         return contact_from_distance(search.nearest(ref).dists)
-    return contact_from_distance(nearest_points(points, ref, max_block=max_block, max_distance=cutoff_m).dists)
+    near = nearest_points(points, ref, max_block=max_block, max_distance=cutoff_m, query_mask=maybe_near)
+    return contact_from_distance(near.dists)
 
 
 def contact_cutoff(floor: float = NOISE_FLOOR) -> float:
@@ -105,13 +110,18 @@ def hand_contact_map(
     noise_floor: float = NOISE_FLOOR,
     fast_search: bool = False,
     search: NeighbourList | None = None,
+    maybe_near: Bool[Tensor, "batch num_points"] | None = None,
 ) -> Float[Tensor, "batch num_points"]:
     """The map C'' a hand induces: :func:`compute_contact_map` (float32) with values ``<= noise_floor`` zeroed.
 
     ``fast_search`` stops the nearest-vertex search at :func:`contact_cutoff` (same value and gradient, several
     times faster when much of the object is far from the hand); ``search``, a neighbour list with that cut-off
-    (see :func:`compute_contact_map`), answers the same faster again.
+    (see :func:`compute_contact_map`), answers the same faster again; ``maybe_near`` (with ``fast_search``) limits
+    the search to the points that may be within the cut-off.
     """
+    if maybe_near is not None and not fast_search:
+        raise ValueError("hand_contact_map: maybe_near needs fast_search (it names the points within its cut-off)")
     cutoff = contact_cutoff(noise_floor) if fast_search else None
-    c = compute_contact_map(points.float(), hand_verts.float(), vert_ids, cutoff_m=cutoff, search=search)
+    c = compute_contact_map(points.float(), hand_verts.float(), vert_ids, cutoff_m=cutoff, search=search,
+                            maybe_near=maybe_near)  # fmt: skip
     return remove_noise(c, noise_floor)

@@ -39,8 +39,6 @@ FAST_MOVER_CALLS = 3
 """An element whose lists go stale within this many calls of being built is a fast mover ..."""
 FRESH_CALLS = 10
 """... and is searched afresh for this many calls before its lists are built again."""
-
-
 CANDIDATES = 32
 """Candidates a rebuild asks the tree for at first; rows with more within their radius ask again for twice as many."""
 

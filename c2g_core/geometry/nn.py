@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 import torch
-from jaxtyping import Float, Int
+from jaxtyping import Bool, Float, Int
 from torch import Tensor
 
 from c2g_core.geometry._pykdtree import KDTree
@@ -114,17 +114,25 @@ def tree_query(ref: np.ndarray, query: np.ndarray, k: int, max_distance: float =
     return np.minimum(ids, ref.shape[0])
 
 
-def _kdtree_indices(query: Tensor, ref: Tensor, k: int, max_distance: float = np.inf) -> Tensor:
+def _kdtree_indices(query: Tensor, ref: Tensor, k: int, max_distance: float = np.inf,
+                    query_mask: Tensor | None = None) -> Tensor:  # fmt: skip
     """Indices (B, N, k) of the ``k`` nearest reference points, one KD-tree per batch element.
 
-    Points with no reference point within ``max_distance`` get the index ``num_ref``.
+    Points with no reference point within ``max_distance``, and points outside ``query_mask`` (not searched), get
+    the index ``num_ref``.
     """
     q = np.ascontiguousarray(query.to(torch.float64).numpy())
     r = np.ascontiguousarray(ref.to(torch.float64).numpy())
+    mask = None if query_mask is None else query_mask.numpy()
     out = np.empty((q.shape[0], q.shape[1], k), dtype=np.int64)
 
     def search(b: int) -> None:
-        out[b] = tree_query(r[b], q[b], k, max_distance)
+        if mask is None:
+            out[b] = tree_query(r[b], q[b], k, max_distance)
+        else:
+            rows = np.flatnonzero(mask[b])
+            out[b] = r.shape[1]
+            out[b, rows] = tree_query(r[b], q[b, rows], k, max_distance)
 
     threads = min(q.shape[0], torch.get_num_threads())
     if threads > 1:  # the tree releases the GIL while it searches: one batch element per thread
@@ -151,6 +159,7 @@ def nearest_points(
     ref: Float[Tensor, "batch num_ref 3"],
     max_block: int = DEFAULT_MAX_BLOCK,
     max_distance: float | None = None,
+    query_mask: Bool[Tensor, "batch num_query"] | None = None,
 ) -> NearestResult:
     """Find the nearest point of ``ref`` for every point of ``query`` (unsigned Euclidean).
 
@@ -160,20 +169,26 @@ def nearest_points(
         max_block: Largest number of entries of one temporary ``batch x chunk x num_ref`` block.
         max_distance: Stop looking this far out: query points with no reference point within it get distance
             ``inf`` and index 0. A KD-tree search with a bound is several times faster when most points are far.
+        query_mask: With ``max_distance``: only these query points are searched; the others are answered as far
+            (``inf``, index 0) without a search. For callers that know those points are beyond the bound.
 
     Returns:
         Distances (differentiable w.r.t. both inputs; zero distance has zero gradient) and indices.
     """
     if max_distance is None:
+        if query_mask is not None:
+            raise ValueError("nearest_points: query_mask needs max_distance (the masked-out points count as far)")
         res = knn(query, ref, 1, max_block=max_block)
         return NearestResult(dists=res.dists[..., 0], idx=res.idx[..., 0])
     if query.device.type == "cpu" and query.shape[1] * ref.shape[1] >= KDTREE_MIN_PAIRS:
-        idx = _kdtree_indices(query.detach(), ref.detach(), 1, max_distance)[..., 0]
-        far = idx >= ref.shape[1]  # the tree found nothing within the bound
+        idx = _kdtree_indices(query.detach(), ref.detach(), 1, max_distance, query_mask)[..., 0]
+        far = idx >= ref.shape[1]  # the tree found nothing within the bound (or was not asked)
         idx = torch.where(far, 0, idx)
         dists = torch.linalg.vector_norm(query - gather_points(ref, idx), dim=-1)
     else:
         dists, idx = nearest_points(query, ref, max_block=max_block)
         far = dists.detach() > max_distance
+        if query_mask is not None:
+            far |= ~query_mask
         idx = torch.where(far, 0, idx)
     return NearestResult(dists=torch.where(far, torch.full_like(dists, np.inf), dists), idx=idx)

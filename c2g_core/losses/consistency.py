@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from jaxtyping import Float, Int
+from jaxtyping import Bool, Float, Int
 from torch import Tensor
 
 from c2g_core.geometry.contact import NOISE_FLOOR, hand_contact_map
@@ -20,6 +20,7 @@ def contact_consistency_loss(
     reduction: Literal["sum", "mean"] = "sum",
     fast_search: bool = False,
     search: NeighbourList | None = None,
+    maybe_near: Bool[Tensor, "batch num_points"] | None = None,
 ) -> Float[Tensor, " batch"]:
     """Squared difference between the input map C' and the map C'' the predicted hand induces.
 
@@ -37,10 +38,12 @@ def contact_consistency_loss(
             value and gradient, several times faster when much of the object is far from the hand).
         search: A neighbour list over ``points`` against the selected vertices with that cut-off (the same answer;
             faster when the loss is evaluated again for a hand that moved a little, as in refinement).
+        maybe_near: With ``fast_search``: the only points that may be within its cut-off (the others are not
+            searched; see :func:`~c2g_core.geometry.contact.compute_contact_map`).
 
     Returns:
         Per-sample loss.
     """
-    c2 = hand_contact_map(points, hand_verts, vert_ids, noise_floor, fast_search, search)
+    c2 = hand_contact_map(points, hand_verts, vert_ids, noise_floor, fast_search, search, maybe_near)
     sq = (contact.float() - c2) ** 2
     return sq.sum(-1) if reduction == "sum" else sq.mean(-1)

@@ -33,7 +33,7 @@ from c2g_core.hand.model import HandModel
 from c2g_core.hand.topology import PART_NAMES
 from c2g_core.losses.consistency import contact_consistency_loss
 from c2g_core.losses.grip import grip_loss
-from c2g_core.losses.penetration import penetration_loss
+from c2g_core.losses.penetration import penetration_loss_from_interior
 from c2g_core.losses.touch import part_touch_loss
 from c2g_core.refine.selection import (
     NUM_BLOCKS,
@@ -204,14 +204,20 @@ def _loss_terms(
     go, hp, tr = params
     verts = hand(go, hp, transl=tr).vertices
     ids = hand.prior_ids if cfg.consistency_on_prior else None
+    inside = compute_interior(points.float(), verts.float(), hand_faces=hand.faces, cutoff_m=cfg.interior_cutoff_m,
+                              search=searches.interior)  # fmt: skip
+    # C'' needs the nearest prior vertex within its cut-off; a point whose nearest vertex of all is farther has none
+    # (the prior vertices are some of them), so only the others are searched: the same map, fewer queries.
+    maybe_near = None
+    if ids is not None and searches.contact is None:
+        maybe_near = inside.signed_dists.detach().abs() <= contact_cutoff()
     terms = {
         "consistency": contact_consistency_loss(
             contact, points, verts, ids, reduction=cfg.consistency_reduction, fast_search=True,
-            search=searches.contact,
+            search=searches.contact, maybe_near=maybe_near,
         ),
-        "penetration": penetration_loss(
-            points, verts, hand.faces, cfg.penetration_form, cfg.interior_cutoff_m, search=searches.interior
-        ),
+        "penetration": penetration_loss_from_interior(inside.signed_dists.abs(), inside.interior,
+                                                      cfg.penetration_form),
         "regulariser": torch.cat([p - p0 for p, p0 in zip(params, init)], dim=1).square().sum(1).add(1e-12).sqrt(),
     }  # fmt: skip
     if cfg.w_hand_sdf > 0 or record:  # not in the paper's loss: computed only when weighted or recorded

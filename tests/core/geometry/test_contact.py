@@ -63,3 +63,27 @@ def test_cutoff_gives_the_denoised_map_and_its_gradient() -> None:
     w = torch.rand(2, 3000, generator=gen, dtype=torch.float64)
     g_exact, g_fast = (torch.autograd.grad((m * w).sum(), verts)[0] for m in (exact, fast))
     torch.testing.assert_close(g_fast, g_exact)
+
+
+def test_prior_map_searched_only_where_the_whole_hand_is_near_is_the_same_map() -> None:
+    """What refinement does: C'' against the prior vertices, searched only at the points whose nearest vertex of
+    the whole hand is within the cut-off, equals the full search in value and gradient (bit for bit)."""
+    from c2g_core.geometry import load_object
+    from c2g_core.geometry.contact import contact_cutoff, hand_contact_map
+    from c2g_core.geometry.nn import nearest_points
+    from c2g_core.hand import default_hand
+
+    hand = default_hand()
+    gen = torch.Generator().manual_seed(7)
+    with torch.no_grad():
+        verts = hand(0.3 * torch.randn(2, 3, generator=gen), 0.3 * torch.randn(2, 45, generator=gen)).vertices
+    verts.requires_grad_(True)
+    ball = torch.as_tensor(load_object("sphere").points, dtype=torch.float32)[None]
+    points = 2.0 * ball + verts.detach().mean(1, keepdim=True)  # a 12 cm ball round the hand
+    near_all = nearest_points(points, verts.detach(), max_distance=0.03).dists <= contact_cutoff()
+    full = hand_contact_map(points, verts, hand.prior_ids, fast_search=True)
+    part = hand_contact_map(points, verts, hand.prior_ids, fast_search=True, maybe_near=near_all)
+    assert torch.equal(part, full) and 0 < int((full > 0).sum()) and int(near_all.sum()) < near_all.numel()
+    w = torch.rand(full.shape, generator=gen)
+    g_full, g_part = (torch.autograd.grad((m * w).sum(), verts, retain_graph=True)[0] for m in (full, part))
+    assert torch.equal(g_part, g_full)

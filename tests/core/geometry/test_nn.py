@@ -133,3 +133,17 @@ def test_tree_search_on_a_hand_is_the_float64_brute_force_answer() -> None:
     assert set(got.idx[:, 0].tolist()) <= {0, verts.shape[1] - 1}  # the tie: either copy of the vertex
     assert torch.isinf(got.dists[~near]).all()
     torch.testing.assert_close(got.dists[near].double(), least[near].sqrt(), rtol=0, atol=1e-7)
+
+
+@pytest.mark.parametrize("num_query", [40, 3000])  # brute-force and KD-tree paths
+def test_a_query_mask_answers_the_masked_out_points_as_far_and_the_rest_as_before(num_query: int) -> None:
+    gen = torch.Generator().manual_seed(6)
+    q = torch.rand(2, num_query, 3, generator=gen, dtype=torch.float64)
+    r = torch.rand(2, 50, 3, generator=gen, dtype=torch.float64)
+    mask = torch.rand(2, num_query, generator=gen) < 0.5
+    full = nearest_points(q, r, max_distance=0.1)
+    part = nearest_points(q, r, max_distance=0.1, query_mask=mask)
+    assert torch.equal(part.idx[mask], full.idx[mask]) and torch.equal(part.dists[mask], full.dists[mask])
+    assert torch.isinf(part.dists[~mask]).all() and (part.idx[~mask] == 0).all()
+    with pytest.raises(ValueError, match="max_distance"):
+        nearest_points(q, r, query_mask=mask)
