@@ -106,8 +106,8 @@ def tree_query(ref: np.ndarray, query: np.ndarray, k: int, max_distance: float =
     from a KD-tree built for this call; ``M`` where fewer than ``k`` lie within ``max_distance``.
 
     Both arrays are float64, so the tree ranks in float64: the answer is the brute force's (up to which of exactly
-    tied points it picks; ``tests/core/geometry/test_nn.py``). pykdtree builds a tree over a hand's vertices in
-    about a third of the time of scipy's ``cKDTree`` and answers about twice as fast."""
+    tied points it picks; ``tests/core/geometry/test_nn.py``). Over a hand's vertices pykdtree builds and answers in
+    under half the time of scipy's ``cKDTree`` (``benchmarks/search_costs.py``; docs/performance.md)."""
     bound = None if not np.isfinite(max_distance) else float(max_distance)
     _, ids = KDTree(ref).query(query, k=k, distance_upper_bound=bound)
     ids = np.asarray(ids, dtype=np.int64).reshape(query.shape[0], k)
