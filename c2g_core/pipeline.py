@@ -40,6 +40,7 @@ from c2g_core.networks.latent_prior import (
     sample_codes,
 )
 from c2g_core.refine import BLOCK_NAMES, RefineConfig, RefineResult, refine_grasp
+from c2g_core.refine.pool import RefinePool, resolve_processes
 from c2g_core.refine.ranking import (
     RANK_PERTURB,
     RankChoice,
@@ -49,6 +50,7 @@ from c2g_core.refine.ranking import (
     score_grasps,
 )
 from c2g_core.structs import GraspResult, HandParams
+from c2g_core.workers import WorkerDiedError
 
 log = logging.getLogger(__name__)
 
@@ -209,6 +211,11 @@ class SamplingConfig:
     """Refinement of GraspNet's hands (mode pap, global or none; steps, learning rate, loss weights, selection)."""
 
 
+COMMAND_SAMPLING = SamplingConfig(rank_workers=None, refine=dataclasses.replace(DEFAULT_REFINE, processes=None))
+"""The sampling of ``c2g generate`` and the viewer's "Make best grasps": the defaults, with the ranking's simulations
+and the refinement spread over the CPU cores (both commands run under the ``__main__`` guard the processes need)."""
+
+
 def paper_pipeline(cfg: SamplingConfig) -> SamplingConfig:
     """``cfg`` with the paper's pipeline: one hand per grasp (no ranking), z ~ N(0, I) and the paper's refinement
     losses (no touch or hand-in-object term); its grasp count, seed, mode and steps stay."""
@@ -278,6 +285,24 @@ class GraspEngine:
         self._cache: OrderedDict[int, tuple[ObjectMesh, _ObjectCache]] = OrderedDict()
         self._max_cached = max_cached_objects
         self.lock = threading.RLock()
+        self._refine_pool: RefinePool | None = None
+
+    def refine_pool(self, processes: int | None) -> RefinePool | None:
+        """The helper processes of ``RefineConfig.processes`` = ``processes`` (started on first use and kept; None
+        for 1 process or off the CPU). Call it early to have them started while other work runs."""
+        processes = resolve_processes(processes)
+        if processes <= 1 or self.device.type != "cpu":
+            return None
+        if self._refine_pool is None or self._refine_pool.processes != processes:
+            self.close()
+            self._refine_pool = RefinePool(self._hand, processes)
+        return self._refine_pool
+
+    def close(self) -> None:
+        """Stop the refinement's helper processes, if any (the engine starts new ones when asked again)."""
+        pool, self._refine_pool = self._refine_pool, None
+        if pool is not None:
+            pool.close()
 
     @classmethod
     def from_pretrained(
@@ -456,9 +481,18 @@ class GraspEngine:
             full = self._params_to_device(params)
             # The optimiser works on the hand's own pose parametrisation (PCA/mean handled by the model).
             hp = self._hand.hand_pose_from_full(full.hand_pose)
-            res = refine_grasp(self._hand, HandParams(full.global_orient, hp, full.transl), c.points.expand(k, -1, -1),
-                               contact_t, c.sdf, cfg, record=record, on_step=on_step,
-                               normals=c.normals.expand(k, -1, -1))  # fmt: skip
+            start = HandParams(full.global_orient, hp, full.transl)
+            pool = self.refine_pool(cfg.processes) if k > 1 and not record else None
+            if pool is not None:
+                try:
+                    res = pool.refine(start, c.points.expand(k, -1, -1), contact_t, c.sdf, cfg, on_step=on_step,
+                                      normals=c.normals.expand(k, -1, -1))  # fmt: skip
+                except WorkerDiedError:
+                    self._refine_pool = None
+                    raise
+            else:
+                res = refine_grasp(self._hand, start, c.points.expand(k, -1, -1), contact_t, c.sdf, cfg,
+                                   record=record, on_step=on_step, normals=c.normals.expand(k, -1, -1))  # fmt: skip
             out = res.params
             absolute = HandParams(out.global_orient.cpu(), self.hand.full_hand_pose(out.hand_pose.cpu()),
                                   out.transl.cpu())  # fmt: skip

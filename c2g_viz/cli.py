@@ -14,7 +14,7 @@ import tyro
 from c2g_core.allocator import keep_freed_memory
 from c2g_core.atomic import write_bytes_atomic
 from c2g_core.errors import ArgumentError, user_errors_as_one_line
-from c2g_core.pipeline import EngineConfig, SamplingConfig
+from c2g_core.pipeline import COMMAND_SAMPLING, EngineConfig, SamplingConfig
 from c2g_core.refine import RefineConfig
 from c2g_core.scripts import help_text
 from c2g_viz.refinement_view import VIEWER_REFINE
@@ -65,7 +65,7 @@ class VizConfig:
     refine: RefineConfig = VIEWER_REFINE
     """Refinement settings of "Run refinement": the paper's plus a hand-in-object weight of 10 (the panel's
     initial "Steps" and "Hand-in-object weight"; the panel sets the mode and the selection rule)."""
-    best: SamplingConfig = SamplingConfig(rank_workers=None)
+    best: SamplingConfig = COMMAND_SAMPLING
     """What "Make best grasps" runs, with c2g generate's options: its default pipeline (num-grasps is the panel's
     initial "Grasps"; each click takes the next seed, starting at seed). A candidates of 1 is the paper's pipeline;
     prior neighbours with refine.w-touch 2 and refine.w-hand-sdf 0.4 are the two changes that make one hand per
@@ -77,7 +77,9 @@ class VizConfig:
 def _load_engine(cfg: VizConfig):
     from c2g_core.pipeline import load_engine  # noqa: PLC0415
 
-    return load_engine(cfg.engine)
+    engine = load_engine(cfg.engine)
+    engine.refine_pool(cfg.best.refine.processes)  # "Make best grasps" refines in them; they start now
+    return engine
 
 
 def _load_object(cfg: VizConfig):

@@ -25,7 +25,7 @@ import viser
 
 from c2g_core.geometry import ObjectMesh, load_object
 from c2g_core.hand.topology import PART_NAMES
-from c2g_core.pipeline import GraspEngine, SamplingConfig
+from c2g_core.pipeline import COMMAND_SAMPLING, GraspEngine, SamplingConfig
 from c2g_core.refine import RefineConfig
 from c2g_core.refine.selection import SELECTION_PRESETS
 from c2g_core.structs import HandParams
@@ -63,7 +63,7 @@ class SessionConfig:
     """Surface points sampled on uploaded objects (the networks' N)."""
     prefetch: bool = True
     """Pre-compute the "A → B" stops in the background after sampling, so dragging is a lookup."""
-    best: SamplingConfig = SamplingConfig(rank_workers=None)
+    best: SamplingConfig = COMMAND_SAMPLING
     """What "Make best grasps" runs: c2g generate's default pipeline (its `num_grasps` is the initial "Grasps";
     each click takes the next seed, starting at `seed`)."""
 

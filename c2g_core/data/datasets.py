@@ -12,6 +12,10 @@ What is recomputed on load, deterministically, and cached on disk (default ``~/.
 * per shard: the GT contact map ``1 - tanh(100 d)`` of every grasp, ``d`` the distance from each object point to the
   nearest hand vertex (``contact/<split>/<shard>-<key>.npy``, float32, memory-mapped on read).
 
+A shard may instead carry the contact map of each grasp itself, as a ``contact_map`` column (K, ``num_points``) on
+the object's points of this dataset (same ``num_points`` and ``seed``): items then give that map, not the hand's.
+``tools/self_training.py`` writes such shards (a sampled map with the refined hand that held on it as the grasp).
+
 The cache keys hash everything the values depend on (recipe, scale, point count, seed, hand model, shard
 parameters), so a changed shard or hand is never served stale data. Writes are atomic, so concurrent DataLoader
 workers at worst repeat work. Hand vertices are re-posed per item (one LBS, a few milliseconds).
@@ -90,6 +94,7 @@ class _Shard:
     hand_pose: np.ndarray  # (K, 45) float32
     transl: np.ndarray  # (K, 3) float32
     key: str
+    contact_map: np.ndarray | None = None  # (K, N) float32: the shard's own maps, in place of the hands'
 
     def __len__(self) -> int:
         return int(self.object_id.shape[0])
@@ -211,7 +216,16 @@ class C2GSynthDataset(torch.utils.data.Dataset):
             go, hp, tr = (data[n].astype(np.float32) for n in ("global_orient", "hand_pose", "transl"))
             key = _digest(CACHE_VERSION, ids, scale, go, hp, tr, self._hand_key, self.num_points, self.seed,
                           sorted(repr(recipes[i]) for i in set(ids)))  # fmt: skip
-            self._shards.append(_Shard(path, ids, scale, go, hp, tr, key))
+            stored = data.get("contact_map")
+            if stored is not None:
+                stored = stored.astype(np.float32)
+                if stored.shape != (k, self.num_points) or not np.isfinite(stored).all():
+                    raise DatasetFormatError(
+                        f"{path}: 'contact_map' has shape {stored.shape} (finite: {bool(np.isfinite(stored).all())}); "
+                        f"this dataset reads {self.num_points} points per object: write the shard for "
+                        f"{self.num_points} points, or read it with num_points={stored.shape[-1]}"
+                    )
+            self._shards.append(_Shard(path, ids, scale, go, hp, tr, key, stored))
         self._index = np.concatenate(
             [np.stack([np.full(len(s), i), np.arange(len(s))], axis=1) for i, s in enumerate(self._shards)]
         )
@@ -276,10 +290,14 @@ class C2GSynthDataset(torch.utils.data.Dataset):
         return out.vertices
 
     def shard_contact(self, shard_index: int) -> np.ndarray:
-        """GT contact maps (K, N) float32 of every grasp of a shard, computed once and cached on disk."""
+        """GT contact maps (K, N) float32 of every grasp of a shard, computed once and cached on disk (the shard's
+        own ``contact_map`` where it has one)."""
         if shard_index in self._contact:
             return self._contact[shard_index]
         shard = self._shards[shard_index]
+        if shard.contact_map is not None:
+            self._contact[shard_index] = shard.contact_map
+            return shard.contact_map
         path = self.cache_dir / "contact" / self.split / f"{shard.path.stem}-{shard.key}.npy"
         contact = None
         if path.is_file():

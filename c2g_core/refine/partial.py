@@ -107,6 +107,13 @@ class RefineConfig:
     """torch threads while refining on the CPU (torch's setting is restored afterwards). A step's operators are too
     small to share: on 2 threads 16 grasps refine 1.1–1.3× slower than on 1, at 2.5× the CPU time, in
     docs/performance.md ("One thread, a faster tree"). None: torch's setting."""
+    processes: int | None = 1
+    """Processes that refine one batch on the CPU, each a share of its grasps (c2g_core.refine.pool). The grasps
+    are independent, so the hands are those of one process; 16 grasps refine about 1.5× faster in 2 processes
+    than in 1, as docs/performance.md ("Two processes") measures. Above 1 the engine starts helper processes once
+    and keeps them; they are spawned, so a script that asks for them needs the `if __name__ == "__main__":` guard.
+    The default, 1, refines in the calling process, which is safe in any script (`c2g eval` runs its objects in
+    parallel instead); None uses one process per CPU core, at most 4 (c2g generate and the viewer)."""
     settle_stop: bool = True
     """Stop refining a grasp once it has settled: when no vertex of its hand moved more than `settle_m` over the
     last `settle_window` steps, its parameters are final and it leaves the batch, so the steps left cost less. The
@@ -468,6 +475,8 @@ def refine_grasp(
         raise ValueError(f"unknown lr_schedule {cfg.lr_schedule!r}; use 'constant' or 'cosine'")
     if cfg.settle_window < 1:
         raise ValueError(f"settle_window must be >= 1, got {cfg.settle_window}")
+    if cfg.processes is not None and cfg.processes < 1:
+        raise ValueError(f"RefineConfig.processes must be >= 1 or None, got {cfg.processes}")
     if cfg.cpu_threads is not None and cfg.cpu_threads < 1:
         raise ValueError(f"RefineConfig.cpu_threads must be >= 1 or None, got {cfg.cpu_threads}")
     if cfg.clear_stop and not cfg.settle_stop:

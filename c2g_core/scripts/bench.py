@@ -43,6 +43,7 @@ from c2g_core.pipeline import (
     paper_pipeline,
 )
 from c2g_core.refine import RefineConfig
+from c2g_core.refine.pool import resolve_processes
 from c2g_core.structs import GraspSample, HandParams
 from c2g_core.train.presets import CONTACT_MODELS, CONTACT_PRESETS, GRASP_MODELS, GRASP_PRESETS
 from c2g_core.train.trainer import Trainer, resolve_amp
@@ -237,6 +238,14 @@ def bench_generate(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
                            reps, warmup=0)  # fmt: skip
         out[f"K={k}"] = {**_stats(times), "per_grasp_s": statistics.median(times) / k,
                          "per_step_s": statistics.median(times) / max(1, steps)}
+    n = resolve_processes(None)
+    if 16 in ks and n > 1 and resolve_processes(cfg.refine.processes) == 1:  # the commands' setting, side by side
+        split = dataclasses.replace(paper, refine=dataclasses.replace(cfg.refine, processes=None))
+        engine.synthesize(obj, split, k=16, seed=1, mode="pap", steps=2)  # warm: start the helpers
+        times = time_calls(lambda: engine.synthesize(obj, split, k=16, seed=1, mode="pap", steps=steps), 3, warmup=0)
+        out["K=16, processes"] = {**_stats(times), "processes": n, "speedup": out["K=16"]["median_s"] /
+                                  statistics.median(times)}  # fmt: skip
+        engine.close()
     return out
 
 
@@ -271,13 +280,16 @@ def bench_ranking(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
 def bench_pap_batched(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict:
     """PAP on 16 grasps batched against the same 16 one after another with batch size 1 (the official code's way);
     and the batch on torch's threads instead of one (``--refine.cpu-threads``), and with the neighbour lists (both
-    the defaults until 2026-12-25), to show what each buys. Interleaved repeats; ratios of the medians."""
+    the defaults until 2026-12-25), and split over processes (``split``: ``--refine.processes``, one per core and
+    at least 2; ``cpu_s`` counts the calling process only), to show what each buys. Interleaved repeats; ratios of
+    the medians."""
     k, steps = (2, 2) if cfg.quick else (cfg.pap_grasps, cfg.steps)
     contact = engine.decode_contact(obj, engine.sample_latents(k, seed=2))
     pred = engine.predict_grasp(obj, contact)
     base = dataclasses.replace(cfg.refine, mode="pap", steps=steps)
     ways = {"batched": base, "torch_threads": dataclasses.replace(base, cpu_threads=None),
-            "lists": dataclasses.replace(base, neighbour_lists=True)}  # fmt: skip
+            "lists": dataclasses.replace(base, neighbour_lists=True),
+            "split": dataclasses.replace(base, processes=max(2, resolve_processes(None)))}  # fmt: skip
 
     def one(i: int) -> HandParams:
         p = pred.params
@@ -289,6 +301,7 @@ def bench_pap_batched(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict
         return HandParams(*(torch.cat([getattr(x, n) for x in done]) for n in ("global_orient", "hand_pose", "transl")))
 
     engine.refine(obj, contact, pred.params, record=False, cfg=base)  # warm
+    engine.refine(obj, contact, pred.params, record=False, cfg=ways["split"])  # warm: start the helpers
     times: dict[str, list[float]] = {name: [] for name in [*ways, "serial"]}
     cpu: dict[str, list[float]] = {name: [] for name in ways}  # CPU time of the process, all threads
     out: dict[str, HandParams] = {}
@@ -312,7 +325,10 @@ def bench_pap_batched(cfg: BenchConfig, engine: Any, obj: Any, **_: Any) -> dict
             "ratio": med["serial"] / med["batched"], "one_thread_speedup": med["torch_threads"] / med["batched"],
             "lists_speedup": med["batched"] / med["lists"], "max_abs_param_diff": diff("batched", "serial"),
             "threads_max_abs_param_diff": diff("batched", "torch_threads"),
-            "lists_max_abs_param_diff": diff("batched", "lists"), "target": "ratio >= 6, same results"}  # fmt: skip
+            "lists_max_abs_param_diff": diff("batched", "lists"), "processes": ways["split"].processes,
+            "split_speedup": med["batched"] / med["split"], "split_ratio": med["serial"] / med["split"],
+            "split_max_abs_param_diff": diff("batched", "split"),
+            "target": "ratio >= 6, same results"}  # fmt: skip
 
 
 def _penetrating_hands(engine: Any, obj: Any, k: int) -> np.ndarray:
@@ -523,6 +539,7 @@ def run_bench(cfg: BenchConfig) -> dict:
         log.info("bench: %s", name)
         report["items"][name] = ITEMS[name](cfg, engine=engine, obj=obj)
         report["items"][name]["item_wall_s"] = time.perf_counter() - t
+    engine.close()
     report["meta"]["total_wall_s"] = time.perf_counter() - t0
     cfg.out.mkdir(parents=True, exist_ok=True)
     (cfg.out / "bench.json").write_text(json.dumps(report, indent=1))

@@ -19,7 +19,7 @@ from c2g_core.atomic import write_atomic
 from c2g_core.errors import ArgumentError
 from c2g_core.geometry.objects import ObjectScaleWarning, load_object, require_hand_scale
 from c2g_core.metrics.penetration import require_voxel_budget
-from c2g_core.pipeline import EngineConfig, SamplingConfig, grasp_records, load_engine, paper_pipeline
+from c2g_core.pipeline import COMMAND_SAMPLING, EngineConfig, SamplingConfig, grasp_records, load_engine, paper_pipeline
 from c2g_core.structs import GraspResult
 
 log = logging.getLogger(__name__)
@@ -36,8 +36,9 @@ class GenerateConfig:
     an object over 1 m or under 1 cm is refused with the units that would fit."""
     out: Path = Path("out/generate")
     """Output folder (created)."""
-    sampling: Annotated[SamplingConfig, tyro.conf.arg(name="")] = SamplingConfig(rank_workers=None)
-    """How many grasps and how they are made (the ranking simulates in one process per CPU core)."""
+    sampling: Annotated[SamplingConfig, tyro.conf.arg(name="")] = COMMAND_SAMPLING
+    """How many grasps and how they are made (the ranking simulates, and the refinement runs, in one process per
+    CPU core)."""
     paper: bool = False
     """Make the paper's pipeline instead of the default: one PAP hand per grasp (as --candidates 1), codes drawn
     from N(0, I) as with --prior standard, and the paper's refinement losses, without the touch and
@@ -142,6 +143,8 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
     if cfg.metrics or cfg.simulate:
         require_voxel_budget(obj.vertices)  # the metrics would refuse it after the generation
     engine = load_engine(cfg.engine)
+    if refine.mode != "none" and sampling.num_grasps * sampling.candidates > 1:
+        engine.refine_pool(refine.processes)  # the helpers start while the maps and hands are made
     hand = engine.hand
     t_load = time.perf_counter() - t0
     with tqdm(total=refine.steps if refine.mode != "none" else 0, desc=f"refine ({refine.mode})", unit="step",
@@ -154,6 +157,7 @@ def main(cfg: Annotated[GenerateConfig, tyro.conf.arg(name="")]) -> None:
             bar.set_postfix(penetration_mm=f"{1e3 * float(terms['penetration'].mean()):.2f}", refresh=False)
 
         result = engine.synthesize(obj, sampling, on_step=on_step)
+    engine.close()
     offset = np.asarray(obj.T_file_obj, dtype=np.float64)[:3, 3]
     arrays = _to_file_frame(result, offset)
     file_mesh = trimesh.Trimesh(obj.vertices + offset, obj.faces, process=False)

@@ -196,6 +196,25 @@ def test_malformed_shards(synth, hand, tmp_path) -> None:
         C2GSynthDataset("train", root=root, catalog=synth["catalog"], hand=hand, cache_dir=tmp_path)
 
 
+def test_a_shard_with_its_own_maps_gives_them_in_place_of_the_hands(synth, hand, tmp_path) -> None:
+    root = tmp_path / "grasps"
+    path = root / "train" / "shard_000_of_001.npz"
+    _write_shard(path, hand, [0, 1])
+    arrays = dict(np.load(path, allow_pickle=False))
+    stored = np.random.default_rng(1).uniform(0, 1, (2, N)).astype(np.float16)
+    np.savez(path, **arrays, contact_map=stored)
+    ds = C2GSynthDataset("train", root=root, catalog=synth["catalog"], hand=hand, num_points=N, cache_dir=tmp_path)
+    for i in range(2):
+        np.testing.assert_array_equal(ds[i].contact, stored[i].astype(np.float32))
+        expected = compute_contact_map(torch.from_numpy(ds[i].points)[None], torch.from_numpy(ds[i].hand_verts)[None])
+        assert np.abs(ds[i].contact - expected[0].numpy()).max() > 0.1  # not the map of the hand
+    assert ds.stats["shards_computed"] == 0
+    # maps for another point count name the fix
+    with pytest.raises(DatasetFormatError, match=rf"contact_map.*{N // 2} points.*num_points={N}"):
+        C2GSynthDataset("train", root=root, catalog=synth["catalog"], hand=hand, num_points=N // 2,
+                        cache_dir=tmp_path)  # fmt: skip
+
+
 def test_default_cache_dir_is_outside_the_repo(monkeypatch, tmp_path) -> None:
     monkeypatch.delenv("C2G_CACHE_DIR", raising=False)
     monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
