@@ -15,7 +15,8 @@ hands, then PAP (with ``--refine-touch`` and ``--refine-hand-sdf``, the refineme
 the refined hand as the grasp, in the shard's frame, and the sampled map, moved onto the training points
 (``--num-points``, the points ``c2g train`` reads) by nearest neighbour, as the ``contact_map`` column, which the
 dataset gives the networks in place of the map of the hand (``c2g_core.data.datasets``). Beside it, links to
-``--gt-shards`` of the train split's own shards (the GT grasps the run keeps seeing) and to the val split, so
+``--gt-shards`` of the train split's own shards (the GT grasps the run keeps seeing; the pairs are
+written ``--repeat`` times, so that batches hold a chosen share of them) and to the val split, so
 ``c2g train grasp cpu --data OUT/grasps ...`` fine-tunes GraspNet on both and validates as usual.
 
 The question it asks (model card, "GraspNet trained on its own samples, tried"): GraspNet was only ever shown GT
@@ -139,10 +140,11 @@ def shard(args: argparse.Namespace) -> None:
         "transl": labels["transl"][ok] + labels["offset"][ok],
         "contact_map": _maps_on_training_points(labels, ok, args.num_points),
     }
+    kept = {k: np.concatenate([v] * args.repeat) for k, v in kept.items()}  # oversampled beside the GT grasps
     train = args.out / "grasps" / "train"
     train.mkdir(parents=True, exist_ok=True)
     meta = {"source": "tools/self_training.py shard", "min_hold_rate": args.min_hold_rate,
-            "num_points": args.num_points}  # fmt: skip
+            "num_points": args.num_points, "repeat": args.repeat}  # fmt: skip
     gs.write_npz_atomic(train / gs.shard_name(0, 1, SHARD_SEED), {**kept, "meta_json": gs.meta_array(meta)})
     gt = gs.list_shards(root, "train")[: args.gt_shards]
     for p in gt:
@@ -160,7 +162,8 @@ def shard(args: argparse.Namespace) -> None:
     egsr = 100 * np.where(labels["vol_cm3"] < 5, labels["hold_rate"], 0).mean()
     print(f"labelled {len(ok)} hands of {len(set(names.tolist()))} train objects; {int(ok.sum())} "
           f"({100 * ok.mean():.1f} %) hold robustly, on {len(set(ids[ok].tolist()))} objects; E-GSR of the "
-          f"labelled: {egsr:.1f} %; wrote {train} with {len(gt)} GT shards beside them")  # fmt: skip
+          f"labelled: {egsr:.1f} %; wrote them {args.repeat}× into {train}, with {len(gt)} GT shards beside "
+          "them")  # fmt: skip
 
 
 def main() -> None:
@@ -178,7 +181,8 @@ def main() -> None:
                     help="PAP's hand-in-object weight (default: 0.4; paper: 0)")  # fmt: skip
     ap.add_argument("--min-hold-rate", type=float, default=0.75, help="shard: the bar of a kept pair (default: 0.75)")
     ap.add_argument("--num-points", type=int, default=1024, help="shard: the training points (default: 1024)")
-    ap.add_argument("--gt-shards", type=int, default=53, help="shard: train shards linked beside (default: 53)")
+    ap.add_argument("--gt-shards", type=int, default=None, help="shard: train shards linked beside (default: all)")
+    ap.add_argument("--repeat", type=int, default=1, help="shard: copies of each kept pair (default: 1)")
     args = ap.parse_args()
     torch.set_num_threads(2)
     label(args) if args.what == "label" else shard(args)

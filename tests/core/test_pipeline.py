@@ -11,8 +11,9 @@ import torch
 from c2g_core.geometry import load_object
 from c2g_core.hand import default_hand
 from c2g_core.networks import ContactCVAE, ContactCVAEConfig, GraspNet, GraspNetConfig, PointNetEncoderConfig
-from c2g_core.pipeline import GraspEngine
+from c2g_core.pipeline import GraspEngine, SamplingConfig
 from c2g_core.refine import RefineConfig
+from c2g_core.structs import HandParams
 
 
 def tiny_encoder(channels: int) -> PointNetEncoderConfig:
@@ -238,3 +239,24 @@ def test_the_neighbours_prior_draws_the_codes_of_the_training_object_most_like_t
         engine.training_codes = None
     # the mug's own feature is object 0, the only map of which is code 1 (μ = −3)
     np.testing.assert_allclose(got.latents, np.full((2, 8), -3.0), atol=1e-6)
+
+
+
+def test_synthesize_in_two_processes_gives_the_hands_of_one_and_keeps_the_helpers(engine: GraspEngine, mug) -> None:
+    one = engine.synthesize(mug, SamplingConfig(num_grasps=3, seed=4, candidates=1, refine=RefineConfig(steps=8)))
+    split = SamplingConfig(num_grasps=3, seed=4, candidates=1, refine=RefineConfig(steps=8, processes=2))
+    try:
+        two = engine.synthesize(mug, split)
+        pool = engine.refine_pool(2)
+        assert pool is not None and pool.processes == 2
+        again = engine.synthesize(mug, split)
+        assert engine.refine_pool(2) is pool  # kept, not restarted
+        start = HandParams.from_numpy(one.global_orient, one.hand_pose, one.transl)
+        recorded = engine.refine(mug, one.contact, start, record=True, cfg=split.refine)
+        assert recorded.trajectory is not None  # a recorded refinement stays in this process
+    finally:
+        engine.close()
+    for res in (two, again):
+        np.testing.assert_allclose(res.hand_pose, one.hand_pose, atol=1e-6, rtol=0)
+        np.testing.assert_allclose(res.transl, one.transl, atol=1e-7, rtol=0)
+    assert engine.refine_pool(1) is None
