@@ -11,7 +11,8 @@ hands, then PAP (with ``--refine-touch`` and ``--refine-hand-sdf``, the refineme
 ``OUT/chunks/`` as they finish (maps as float16), so a killed run resumes.
 
 ``shard`` keeps the pairs whose refined hand succeeds robustly (volume under 5 cm³, hold rate at least
-``--min-hold-rate``) and writes them as a C2G-Synth shard (``OUT/grasps/train/shard_000_of_001_seed900.npz``):
+``--min-hold-rate``) and whose map has at least ``--min-contact-points`` points in contact, and writes them as a
+C2G-Synth shard (``OUT/grasps/train/shard_000_of_001_seed900.npz``):
 the refined hand as the grasp, in the shard's frame, and the sampled map, moved onto the training points
 (``--num-points``, the points ``c2g train`` reads) by nearest neighbour, as the ``contact_map`` column, which the
 dataset gives the networks in place of the map of the hand (``c2g_core.data.datasets``). Beside it, links to
@@ -22,8 +23,8 @@ written ``--repeat`` times, so that batches hold a chosen share of them) and to 
 The question it asks (model card, "GraspNet trained on its own samples, tried"): GraspNet was only ever shown GT
 maps and their reconstructions, which are larger than the prior's samples, and it turns the samples into hands that
 hold less often than the GT maps (docs/model_card.md, "Which property of the sampled maps costs the hold"); does
-it hold more after seeing samples with the refined hands that held on them as targets? Not part of c2g's pipeline:
-a measurement.
+it hold more after seeing samples with the refined hands that held on them as targets? (It did not: val E-GSR
+−5.9 and −7.3 points; its hands sat shallower.) Not part of c2g's pipeline: a measurement.
 """
 
 from __future__ import annotations
@@ -126,6 +127,7 @@ def _maps_on_training_points(labels: dict[str, np.ndarray], ok: np.ndarray, num_
 def shard(args: argparse.Namespace) -> None:
     labels = _read_labels(args.out)
     ok = robust_success(labels["vol_cm3"], labels["hold_rate"], args.min_hold_rate)
+    ok &= (labels["contact"] >= 0.5).sum(axis=1) >= args.min_contact_points
     names = labels["object"].astype(str)
     ids = np.char.partition(names, "@")[:, 0]
     scales = np.array([float(s) if s else 1.0 for s in np.char.partition(names, "@")[:, 2]], dtype=np.float32)
@@ -159,6 +161,12 @@ def shard(args: argparse.Namespace) -> None:
     category = np.array([recipes[i].category for i in ids])
     shares = sorted((ok[category == c].mean(), c, int((category == c).sum())) for c in set(category.tolist()))
     print("kept per category: " + ", ".join(f"{c} {100 * r:.0f} % of {n}" for r, c, n in shares))
+    size = (labels["contact"] >= 0.5).sum(axis=1)
+    held = robust_success(labels["vol_cm3"], labels["hold_rate"], args.min_hold_rate)
+    bins = [(0, 10), (10, 50), (50, 150), (150, None)]
+    print("hands that hold by map size (points >= 0.5 of 2048): " + ", ".join(
+        f"{lo}{'+' if hi is None else f'-{hi - 1}'} {100 * held[m].mean():.0f} % of {int(m.sum())}"
+        for lo, hi in bins if (m := (size >= lo) & (size < (hi or 10**9))).any()))  # fmt: skip
     egsr = 100 * np.where(labels["vol_cm3"] < 5, labels["hold_rate"], 0).mean()
     print(f"labelled {len(ok)} hands of {len(set(names.tolist()))} train objects; {int(ok.sum())} "
           f"({100 * ok.mean():.1f} %) hold robustly, on {len(set(ids[ok].tolist()))} objects; E-GSR of the "
@@ -183,6 +191,8 @@ def main() -> None:
     ap.add_argument("--num-points", type=int, default=1024, help="shard: the training points (default: 1024)")
     ap.add_argument("--gt-shards", type=int, default=None, help="shard: train shards linked beside (default: all)")
     ap.add_argument("--repeat", type=int, default=1, help="shard: copies of each kept pair (default: 1)")
+    ap.add_argument("--min-contact-points", type=int, default=0,
+                    help="shard: keep only maps with this many points >= 0.5 of the 2048 (default: 0)")  # fmt: skip
     args = ap.parse_args()
     torch.set_num_threads(2)
     label(args) if args.what == "label" else shard(args)
