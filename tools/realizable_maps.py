@@ -25,19 +25,18 @@ ContactCVAE trained on those sample maps GraspNet can use? (It did not.) Not par
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import torch
-from tqdm import tqdm
+from _chunks import label_in_chunks, read_chunks
 
 from c2g_core.allocator import keep_freed_memory
 from c2g_core.data import store as gs
 from c2g_core.evaluation import EvalConfig, RowContext
-from c2g_core.evaluation.objects import object_seed, resolve_objects
+from c2g_core.evaluation.objects import EvalObject, object_seed, resolve_objects
 from c2g_core.evaluation.rows import gt_subset
 from c2g_core.metrics import measure_penetration
 from c2g_core.metrics.robust import PerturbConfig, RobustJob, prepare_or_none, robust_batch
@@ -65,17 +64,10 @@ def label(args: argparse.Namespace) -> None:
     engine = load_engine(cfg.engine)
     faces = engine.hand.faces.numpy().astype(np.int64)
     perturb = PerturbConfig(runs=args.robust_runs, seed=0)
-    chunks = args.out / "chunks"
-    chunks.mkdir(parents=True, exist_ok=True)
-    (args.out / "label_args.json").write_text(json.dumps({k: str(v) for k, v in vars(args).items()}, indent=1))
-    starts = range(0, len(objects), args.chunk)
-    for c, lo in enumerate(tqdm(starts, desc=f"chunks of {args.chunk} objects")):
-        path = chunks / f"chunk_{c:04d}.npz"
-        if path.is_file():
-            continue
-        t = time.perf_counter()
+
+    def label_chunk(chunk: Sequence[EvalObject]) -> dict[str, np.ndarray]:
         names, rows, orients, vols, jobs = [], [], [], [], []
-        for obj in objects[lo : lo + args.chunk]:
+        for obj in chunk:
             ctx = RowContext(engine, obj, cfg)
             sel = _rows_of(cols, obj.name)
             sub = sel[gt_subset(len(sel), ctx.k, object_seed(cfg.seed, obj.name))]
@@ -90,25 +82,14 @@ def label(args: argparse.Namespace) -> None:
             vols.append(pen.vol_cm3)
             jobs.append(RobustJob(prepare_or_none(obj.mesh, cfg.sim, perturb), verts, faces, cfg.sim))
         rates = np.concatenate([r.hold_rate for r in robust_batch(jobs, perturb, args.workers)])
-        gs.write_npz_atomic(path, {"object": np.array(names), "row": np.concatenate(rows),
-                                   "global_orient": np.concatenate(orients),
-                                   "vol_cm3": np.concatenate(vols).astype(np.float32),
-                                   "hold_rate": rates.astype(np.float32),
-                                   "seconds": np.array(time.perf_counter() - t)})  # fmt: skip
+        return {"object": np.array(names), "row": np.concatenate(rows), "global_orient": np.concatenate(orients),
+                "vol_cm3": np.concatenate(vols).astype(np.float32), "hold_rate": rates.astype(np.float32)}
 
-
-def _read_labels(out: Path) -> dict[str, np.ndarray]:
-    files = sorted((out / "chunks").glob("chunk_*.npz"))
-    if not files:
-        raise SystemExit(f"no labels under {out}/chunks: run `tools/realizable_maps.py label --out {out}` first")
-    parts = [dict(np.load(f, allow_pickle=False)) for f in files]
-    out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0] if k != "seconds"}
-    out["chunk_seconds"] = np.array([float(p["seconds"]) for p in parts])
-    return out
+    label_in_chunks(args.out, objects, args.chunk, label_chunk, args)
 
 
 def shard(args: argparse.Namespace) -> None:
-    labels = _read_labels(args.out)
+    labels = read_chunks(args.out, "tools/realizable_maps.py label")
     ok = robust_success(labels["vol_cm3"], labels["hold_rate"], args.min_hold_rate)
     root = EvalConfig().grasps_root
     cols = gs.load_split_grasps(root, "train", 1)

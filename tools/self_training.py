@@ -31,20 +31,19 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
-import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import torch
-from tqdm import tqdm
+from _chunks import label_in_chunks, read_chunks
 
 from c2g_core.allocator import keep_freed_memory
 from c2g_core.data import store as gs
 from c2g_core.data.datasets import C2GSynthDataset
 from c2g_core.evaluation import EvalConfig, RowContext
-from c2g_core.evaluation.objects import resolve_objects
+from c2g_core.evaluation.objects import EvalObject, resolve_objects
 from c2g_core.geometry.nn import tree_query
 from c2g_core.metrics import measure_penetration
 from c2g_core.metrics.robust import PerturbConfig, RobustJob, prepare_or_none, robust_batch
@@ -68,19 +67,12 @@ def label(args: argparse.Namespace) -> None:
     engine = load_engine(cfg.engine)
     faces = engine.hand.faces.numpy().astype(np.int64)
     perturb = PerturbConfig(runs=args.robust_runs, seed=0)
-    chunks = args.out / "chunks"
-    chunks.mkdir(parents=True, exist_ok=True)
-    (args.out / "label_args.json").write_text(json.dumps({k: str(v) for k, v in vars(args).items()}, indent=1))
-    starts = range(0, len(objects), args.chunk)
-    for c, lo in enumerate(tqdm(starts, desc=f"chunks of {args.chunk} objects")):
-        path = chunks / f"chunk_{c:04d}.npz"
-        if path.is_file():
-            continue
-        t = time.perf_counter()
+
+    def label_chunk(chunk: Sequence[EvalObject]) -> dict[str, np.ndarray]:
         out: dict[str, list[np.ndarray]] = {k: [] for k in ("object", "offset", "points", "contact", "global_orient",
                                                              "hand_pose", "transl", "vol_cm3")}  # fmt: skip
         jobs = []
-        for obj in objects[lo : lo + args.chunk]:
+        for obj in chunk:
             ctx = RowContext(engine, obj, cfg)
             hands = ctx.refined("pap")
             verts = engine.hand_vertices(hands)
@@ -95,19 +87,9 @@ def label(args: argparse.Namespace) -> None:
             out["vol_cm3"].append(pen.vol_cm3.astype(np.float32))
             jobs.append(RobustJob(prepare_or_none(obj.mesh, cfg.sim, perturb), verts, faces, cfg.sim))
         rates = np.concatenate([r.hold_rate for r in robust_batch(jobs, perturb, args.workers)])
-        gs.write_npz_atomic(path, {**{k: np.concatenate(v) for k, v in out.items()},
-                                   "hold_rate": rates.astype(np.float32),
-                                   "seconds": np.array(time.perf_counter() - t)})  # fmt: skip
+        return {**{k: np.concatenate(v) for k, v in out.items()}, "hold_rate": rates.astype(np.float32)}
 
-
-def _read_labels(out: Path) -> dict[str, np.ndarray]:
-    files = sorted((out / "chunks").glob("chunk_*.npz"))
-    if not files:
-        raise SystemExit(f"no labels under {out}/chunks: run `tools/self_training.py label --out {out}` first")
-    parts = [dict(np.load(f, allow_pickle=False)) for f in files]
-    labels = {k: np.concatenate([p[k] for p in parts]) for k in parts[0] if k != "seconds"}
-    labels["chunk_seconds"] = np.array([float(p["seconds"]) for p in parts])
-    return labels
+    label_in_chunks(args.out, objects, args.chunk, label_chunk, args)
 
 
 def _maps_on_training_points(labels: dict[str, np.ndarray], ok: np.ndarray, num_points: int) -> np.ndarray:
@@ -125,7 +107,7 @@ def _maps_on_training_points(labels: dict[str, np.ndarray], ok: np.ndarray, num_
 
 
 def shard(args: argparse.Namespace) -> None:
-    labels = _read_labels(args.out)
+    labels = read_chunks(args.out, "tools/self_training.py label")
     ok = robust_success(labels["vol_cm3"], labels["hold_rate"], args.min_hold_rate)
     ok &= (labels["contact"] >= 0.5).sum(axis=1) >= args.min_contact_points
     names = labels["object"].astype(str)

@@ -72,7 +72,9 @@ def share_bounds(batch: int, shares: int) -> list[tuple[int, int]]:
     shares, the first the largest."""
     if batch < 1 or shares < 1:
         raise ValueError(f"need batch >= 1 and shares >= 1, got {batch} and {shares}")
-    edges = np.cumsum([0] + [len(a) for a in np.array_split(np.arange(batch), min(batch, shares))])
+    n = min(batch, shares)
+    q, r = divmod(batch, n)
+    edges = np.cumsum([0] + [q + (i < r) for i in range(n)])
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
 
 
