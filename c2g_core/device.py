@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from typing import Literal
 
 import torch
@@ -33,3 +35,15 @@ def resolve_device(spec: str, index: int | None = None) -> torch.device:
     if device.index is None and index is not None:
         device = torch.device("cuda", index)
     return device
+
+
+@contextlib.contextmanager
+def torch_threads(threads: int | None) -> Iterator[None]:
+    """torch with ``threads`` CPU threads inside the block (None: as it is), restored afterwards."""
+    before = torch.get_num_threads()
+    if threads is not None:
+        torch.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)

@@ -28,9 +28,11 @@ from c2g_core.geometry.sdf import SdfGrid, build_sdf_grid
 from c2g_core.hand.mano import default_hand
 from c2g_core.hand.model import HandModel
 from c2g_core.networks import ContactCVAE, GraspNet, Param2Mesh
+from c2g_core.networks.conditional_prior import CONDITIONAL_PRIOR_FILE, ConditionalPrior, load_conditional_prior
 from c2g_core.networks.contact_cvae import ConditionFeatures
 from c2g_core.networks.latent_prior import (
     NEIGHBOUR_OBJECTS,
+    OBJECT_PRIORS,
     TRAINING_CODES_FILE,
     LatentPrior,
     LatentPriorChoice,
@@ -202,8 +204,8 @@ class SamplingConfig:
     prior: LatentPriorChoice = DEFAULT_PRIOR
     """Where the latent codes come from: 'standard' z ~ N(0, I) (the paper), 'training-codes' (the posterior of a
     random training map, from codes shipped beside the weights), 'neighbours' (the posterior of a training map of
-    one of the training objects most like this one) or 'auto' ('neighbours' where the weights' codes carry their
-    objects, else 'standard')."""
+    one of the training objects most like this one), 'learned' (the fitted p(z | object) beside the weights)
+    or 'auto' ('neighbours' where the weights' codes carry their objects, else 'standard')."""
     neighbour_objects: int = NEIGHBOUR_OBJECTS
     """Training objects the 'neighbours' prior draws its maps from (the most similar first). More give slightly
     more varied grasps that hold less often (val: 16 and 32 against 8, docs/results.md)."""
@@ -267,6 +269,7 @@ class GraspEngine:
         self, hand: HandModel, cvae: ContactCVAE, graspnet: GraspNet, param2mesh: Param2Mesh | None = None,
         *, sdf_resolution: int = 64, max_cached_objects: int = 16, latent_directions: LatentDirections | None = None,
         device: torch.device | str = "cpu", training_codes: TrainingCodes | None = None,
+        conditional_prior: ConditionalPrior | None = None,
     ) -> None:  # fmt: skip
         self.device = torch.device(device)
         self.hand = (hand if self.device.type == "cpu" else copy.deepcopy(hand).cpu()).eval()
@@ -282,6 +285,8 @@ class GraspEngine:
         self.training_codes = training_codes
         """Posterior codes of training maps for the 'training-codes' prior (shipped beside the weights; None if
         absent)."""
+        self.conditional_prior = conditional_prior
+        """The fitted p(z | object) of the 'learned' prior (beside the weights; None if absent)."""
         self._cache: OrderedDict[int, tuple[ObjectMesh, _ObjectCache]] = OrderedDict()
         self._max_cached = max_cached_objects
         self.lock = threading.RLock()
@@ -333,7 +338,8 @@ class GraspEngine:
         assert isinstance(cvae, ContactCVAE) and isinstance(grasp, GraspNet)
         return cls(hand, cvae, grasp, p2m if isinstance(p2m, Param2Mesh) else None,
                    latent_directions=load_latent_directions(directory), device=device,
-                   training_codes=load_training_codes(directory / TRAINING_CODES_FILE))
+                   training_codes=load_training_codes(directory / TRAINING_CODES_FILE),
+                   conditional_prior=load_conditional_prior(directory / CONDITIONAL_PRIOR_FILE))
 
     def _tensor(self, array: np.ndarray) -> Tensor:
         """A float32 tensor of ``array`` on the engine's device."""
@@ -375,13 +381,15 @@ class GraspEngine:
     ) -> Float[np.ndarray, "k latent_dim"]:  # fmt: skip
         """Draw ``k`` latent codes from ``prior`` (default z ~ N(0, I), the paper's), deterministic for ``seed``;
         the 'neighbours' prior draws them for ``obj`` from its ``neighbours`` (default
-        :data:`~c2g_core.networks.latent_prior.NEIGHBOUR_OBJECTS`) most similar training objects."""
+        :data:`~c2g_core.networks.latent_prior.NEIGHBOUR_OBJECTS`) most similar training objects, the 'learned' prior
+        from the fitted p(z | obj)."""
         prior = self.resolve_prior(prior)
         feature = None
-        if prior == "neighbours" and obj is not None:
+        if prior in OBJECT_PRIORS and obj is not None:
             with self.lock:
                 feature = self._prepare(obj).condition.global_feat[0].float().cpu().numpy()
-        return sample_codes(prior, k, seed, self.latent_dim, self.training_codes, feature, neighbours)
+        return sample_codes(prior, k, seed, self.latent_dim, self.training_codes, feature, neighbours,
+                            self.conditional_prior)
 
     def encode_contact(self, obj: ObjectMesh, contact: Float[np.ndarray, "k num_points"]) -> np.ndarray:
         """Posterior mean z of contact maps given on the object's sampled points."""

@@ -14,7 +14,8 @@ aggregate posterior over training maps (every ``--prior-shard-stride``-th train 
 (a normal fit: the mean of the codes and their covariance plus the mean posterior variance) or ``mixture`` (the
 posterior of a random training map, μ_i + τ σ_i ε); or ``neighbours``, the pipeline's prior of that name (the
 posterior of a training map of one of the training objects most like the object, from the codes file beside the
-weights, `c2g_core.networks.latent_prior`).
+weights, `c2g_core.networks.latent_prior`); or ``learned``, the fitted conditional prior p(z | object) beside the
+weights (`c2g_core.networks.conditional_prior`, `tools/fit_conditional_prior.py`).
 """
 
 from __future__ import annotations
@@ -34,7 +35,8 @@ from c2g_core.data.datasets import C2GSynthDataset
 from c2g_core.data.store import is_top_up_shard
 from c2g_core.hand import default_hand
 from c2g_core.metrics import grasps_in_contact, measure_penetration
-from c2g_core.networks.latent_prior import TRAINING_CODES_FILE, load_training_codes, sample_codes
+from c2g_core.networks.conditional_prior import CONDITIONAL_PRIOR_FILE, load_conditional_prior
+from c2g_core.networks.latent_prior import OBJECT_PRIORS, TRAINING_CODES_FILE, load_training_codes, sample_codes
 from c2g_core.objects.catalog import read_catalog
 from c2g_core.objects.recipes import build_recipe_mesh
 from c2g_core.pipeline import CHECKPOINT_FILES, DEFAULT_CHECKPOINT_DIR
@@ -54,7 +56,7 @@ class Args:
     """Prior samples per object for the diversity figure."""
     temperature: float = 1.0
     """Scale of the prior samples, z ~ N(0, τ² I) (1: the prior the networks use)."""
-    prior: Literal["standard", "gaussian", "mixture", "neighbours"] = "standard"
+    prior: Literal["standard", "gaussian", "mixture", "neighbours", "learned"] = "standard"
     """Where the sampled codes come from (module docstring)."""
     prior_shard_stride: int = 8
     """For the aggregate-posterior priors: encode the maps of every this-many-th train shard of the main synthesis
@@ -120,8 +122,9 @@ def main(args: Args) -> None:
     sample_size, gt_size = [], []
     per_object: dict[str, list[float]] = defaultdict(list)
     g = torch.Generator().manual_seed(0)
-    draw = None if args.prior in ("standard", "neighbours") else code_sampler(cvae, args, hand)
+    draw = None if args.prior in ("standard", *OBJECT_PRIORS) else code_sampler(cvae, args, hand)
     codes = load_training_codes(args.checkpoint / TRAINING_CODES_FILE) if args.prior == "neighbours" else None
+    learned = load_conditional_prior(args.checkpoint / CONDITIONAL_PRIOR_FILE) if args.prior == "learned" else None
     rng = np.random.default_rng(0)
     for oid, ids in by_object.items():
         samples = [ds[i] for i in ids]
@@ -130,10 +133,10 @@ def main(args: Args) -> None:
         with torch.no_grad():
             mu, _ = cvae.encode(pts, gt)
             rec = (cvae.decode(pts, mu) >= 0.5).numpy()
-            if codes is not None:
+            if args.prior in OBJECT_PRIORS:
                 feature = cvae.condition(pts[:1]).global_feat[0].float().numpy()
-                z = torch.as_tensor(sample_codes("neighbours", args.samples, int(rng.integers(2**31)),
-                                                 cvae.latent_dim, codes, feature))  # fmt: skip
+                z = torch.as_tensor(sample_codes(args.prior, args.samples, int(rng.integers(2**31)),
+                                                 cvae.latent_dim, codes, feature, learned=learned))  # fmt: skip
                 smp = cvae.decode(pts[:1].expand(args.samples, -1, -1), z) >= 0.5
             elif draw is None:
                 smp = cvae.sample(pts[:1], args.samples, generator=g, temperature=args.temperature)[0] >= 0.5

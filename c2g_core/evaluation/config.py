@@ -58,8 +58,8 @@ class EvalConfig:
     evaluation's runs; the user default's; 2 until 2026-12-22)."""
     prior: LatentPrior = "standard"
     """Where every row's latent codes come from: 'standard' z ~ N(0, I) (the paper), 'training-codes' (the
-    posterior of a random training map) or 'neighbours' (the posterior of a training map of one of the training
-    objects most like the object)."""
+    posterior of a random training map), 'neighbours' (the posterior of a training map of one of the training
+    objects most like the object) or 'learned' (the fitted p(z | object) beside the weights)."""
     neighbour_objects: int = NEIGHBOUR_OBJECTS
     """Training objects the 'neighbours' prior draws its maps from (the most similar first)."""
     refine: RefineConfig = RefineConfig()

@@ -12,6 +12,9 @@ points against 90, near-empty 13 % against 25 %), but with the shipped GraspNet 
 the ``NEIGHBOUR_OBJECTS`` training objects whose ContactCVAE object feature (the condition encoder's global
 feature) has the largest cosine similarity with this object's, then one of their maps uniformly. It needs the codes
 file to carry each code's object and the objects' features (``tools/latent_directions.py --codes all``).
+
+``learned`` draws from a mixture of Gaussians that a small network predicts from the object's feature, fitted to
+those codes (:mod:`c2g_core.networks.conditional_prior`; its weights beside the ContactCVAE's).
 """
 
 from __future__ import annotations
@@ -24,11 +27,17 @@ import numpy as np
 import torch
 from jaxtyping import Float, Int
 
-LatentPrior = Literal["standard", "training-codes", "neighbours"]
-"""``standard``: z ~ N(0, I) (the paper); ``training-codes``: the posterior of a random training map;
-``neighbours``: the posterior of a training map of one of the most similar training objects."""
+from c2g_core.networks.conditional_prior import CONDITIONAL_PRIOR_FILE, ConditionalPrior
 
-LatentPriorChoice = Literal["auto", "standard", "training-codes", "neighbours"]
+LatentPrior = Literal["standard", "training-codes", "neighbours", "learned"]
+"""``standard``: z ~ N(0, I) (the paper); ``training-codes``: the posterior of a random training map;
+``neighbours``: the posterior of a training map of one of the most similar training objects; ``learned``: the
+fitted conditional prior p(z | object)."""
+
+OBJECT_PRIORS = ("neighbours", "learned")
+"""The priors that draw codes for one object, from its ContactCVAE feature."""
+
+LatentPriorChoice = Literal["auto", "standard", "training-codes", "neighbours", "learned"]
 """A :data:`LatentPrior`, or ``auto``: ``neighbours`` where the codes beside the weights carry their objects, else
 ``standard`` (:func:`resolve_prior`)."""
 
@@ -112,18 +121,30 @@ def load_training_codes(path: Path) -> TrainingCodes | None:
 def sample_codes(
     prior: LatentPrior, k: int, seed: int, latent_dim: int, codes: TrainingCodes | None,
     object_feature: Float[np.ndarray, " feature_dim"] | None = None, neighbours: int | None = None,
+    learned: ConditionalPrior | None = None,
 ) -> Float[np.ndarray, "k latent_dim"]:  # fmt: skip
-    """``k`` latent codes from ``prior``, deterministic for ``seed``; ``neighbours`` also needs the ContactCVAE
-    feature of the object grasped (``object_feature``) and draws from its ``neighbours`` (default
-    :data:`NEIGHBOUR_OBJECTS`) most similar training objects.
+    """``k`` latent codes from ``prior``, deterministic for ``seed``; ``neighbours`` and ``learned`` also need the
+    ContactCVAE feature of the object grasped (``object_feature``); ``neighbours`` draws from its ``neighbours``
+    (default :data:`NEIGHBOUR_OBJECTS`) most similar training objects, ``learned`` from the fitted prior ``learned``.
 
     Raises:
-        ValueError: a training-code prior without codes (or, for ``neighbours``, without their objects or the
-            object's feature), or an unknown prior.
+        ValueError: a training-code prior without codes (or, for ``neighbours``, without their objects), a
+            ``learned`` prior without its weights, an object prior without the object's feature, or an unknown
+            prior.
     """
     g = torch.Generator().manual_seed(int(seed))
     if prior == "standard":
         return torch.randn(k, latent_dim, generator=g).numpy()
+    if prior in OBJECT_PRIORS and object_feature is None:
+        raise ValueError(f"the '{prior}' prior draws codes for one object: pass its feature")
+    if prior == "learned":
+        if learned is None:
+            raise ValueError(
+                f"the 'learned' prior needs {CONDITIONAL_PRIOR_FILE} beside the weights: fit it with "
+                "`python tools/fit_conditional_prior.py --checkpoint DIR`, or use --prior standard"
+            )
+        f = torch.as_tensor(np.asarray(object_feature, dtype=np.float32)).reshape(-1)
+        return learned.sample(torch.nn.functional.normalize(f, dim=0), k, g).numpy().astype(np.float32)
     if prior in ("training-codes", "neighbours"):
         if codes is None:
             raise ValueError(
@@ -132,7 +153,5 @@ def sample_codes(
             )
         if prior == "training-codes":
             return codes.sample(k, g)
-        if object_feature is None:
-            raise ValueError("the 'neighbours' prior draws codes for one object: pass its feature")
         return codes.sample_near(object_feature, k, g, neighbours)
-    raise ValueError(f"unknown latent prior {prior!r}; use 'standard', 'training-codes' or 'neighbours'")
+    raise ValueError(f"unknown latent prior {prior!r}; use 'standard', 'training-codes', 'neighbours' or 'learned'")

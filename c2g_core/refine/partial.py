@@ -13,11 +13,10 @@ that stay keep their Adam moments and neighbour lists, so they refine exactly as
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import logging
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
@@ -25,6 +24,7 @@ import torch
 from jaxtyping import Float
 from torch import Tensor
 
+from c2g_core.device import torch_threads
 from c2g_core.geometry.contact import contact_cutoff
 from c2g_core.geometry.interior import compute_interior
 from c2g_core.geometry.neighbour_list import DEFAULT_SKIN_M, NeighbourList
@@ -412,18 +412,6 @@ def _refine_steps(run: _Active, steps: int, hand: HandModel, sdf: SdfGrid, cfg: 
     run.write_back(final, diverged, torch.ones(len(run.ids), dtype=torch.bool, device=run.ids.device))
 
 
-@contextlib.contextmanager
-def _torch_threads(threads: int | None) -> Iterator[None]:
-    """torch with ``threads`` CPU threads inside the block (None: as it is), restored afterwards."""
-    before = torch.get_num_threads()
-    if threads is not None:
-        torch.set_num_threads(threads)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
-
-
 def refine_grasp(
     hand: HandModel,
     params: HandParams,
@@ -501,7 +489,7 @@ def refine_grasp(
         if on_step is not None and step > 0:
             on_step(step, HandParams(*params_now), dict(shown))
 
-    with _torch_threads(cfg.cpu_threads if device.type == "cpu" else None):
+    with torch_threads(cfg.cpu_threads if device.type == "cpu" else None):
         _refine_steps(run, steps, hand, sdf, cfg, record, final, diverged, _observe)
     out = HandParams(global_orient=final[0], hand_pose=final[1], transl=final[2])
     traj = recorder.trajectory(steps) if recorder is not None else None
