@@ -210,6 +210,7 @@ def best_grasps_hint(sampling: SamplingConfig) -> str:
     if sampling == paper_pipeline(sampling):
         return "The paper's pipeline, as c2g generate --paper: one PAP hand per sampled contact map"
     codes = {"training-codes": "codes of training maps", "neighbours": "codes of similar training objects",
+             "learned": "codes of the learned prior",
              "auto": "codes of similar training objects"}.get(sampling.prior)  # fmt: skip
     extras = [text for text in (codes, "PAP that keeps the contacts" if sampling.refine.w_touch > 0 else None) if text]
     made = " (" + ", ".join(extras) + ")" if extras else ""
