@@ -57,8 +57,8 @@ class ConditionalPriorConfig:
 class FitConfig:
     """How the prior is fitted to the training codes."""
 
-    steps: int = 3000
-    """Adam steps."""
+    steps: int = 1500
+    """Adam steps (the held-out likelihood levels off after about 1000)."""
     batch_size: int = 256
     """Codes per step."""
     lr: float = 1e-3
