@@ -27,6 +27,7 @@ import numpy as np
 import torch
 from jaxtyping import Float, Int
 
+from c2g_core.errors import UserInputError
 from c2g_core.networks.conditional_prior import CONDITIONAL_PRIOR_FILE, ConditionalPrior
 
 LatentPrior = Literal["standard", "training-codes", "neighbours", "learned"]
@@ -45,6 +46,11 @@ NEIGHBOUR_OBJECTS = 8
 """Training objects the ``neighbours`` prior draws its maps from. Chosen on val with the touch terms: 16 objects
 give E-GSR −2.8 points (−6.6 … +0.4, two draws pooled) and diversity +0.1 cm, 32 objects −5.3 points (one draw)
 (docs/results.md, "Keeping the contacts and drawing the codes of similar objects")."""
+
+class MissingPriorFileError(UserInputError):
+    """A prior that needs a file beside the weights (the training codes, or the learned prior's weights) was asked
+    for with weights that lack it."""
+
 
 TRAINING_CODES_FILE = "contact_latent_codes.safetensors"
 """Posterior means and standard deviations of training maps (``tools/latent_directions.py --codes N``)."""
@@ -74,7 +80,7 @@ class TrainingCodes:
     def nearest_objects(self, feature: Float[np.ndarray, " feature_dim"], n: int) -> Int[np.ndarray, " n"]:
         """The ``n`` training objects whose features are most similar (cosine) to ``feature``, most similar first."""
         if self.object_feature is None or self.object_index is None:
-            raise ValueError(
+            raise MissingPriorFileError(
                 f"the 'neighbours' prior needs the codes' objects in {TRAINING_CODES_FILE}: remake it with "
                 "`python tools/latent_directions.py --codes all --checkpoint DIR`, or use --prior standard"
             )
@@ -139,7 +145,7 @@ def sample_codes(
         raise ValueError(f"the '{prior}' prior draws codes for one object: pass its feature")
     if prior == "learned":
         if learned is None:
-            raise ValueError(
+            raise MissingPriorFileError(
                 f"the 'learned' prior needs {CONDITIONAL_PRIOR_FILE} beside the weights: fit it with "
                 "`python tools/fit_conditional_prior.py --checkpoint DIR`, or use --prior standard"
             )
@@ -147,7 +153,7 @@ def sample_codes(
         return learned.sample(torch.nn.functional.normalize(f, dim=0), k, g).numpy().astype(np.float32)
     if prior in ("training-codes", "neighbours"):
         if codes is None:
-            raise ValueError(
+            raise MissingPriorFileError(
                 f"the '{prior}' prior needs {TRAINING_CODES_FILE} beside the weights: make it with "
                 "`python tools/latent_directions.py --codes all --checkpoint DIR`, or use --prior standard"
             )

@@ -19,7 +19,7 @@ from c2g_core.networks.conditional_prior import (
     load_conditional_prior,
     save_conditional_prior,
 )
-from c2g_core.networks.latent_prior import sample_codes
+from c2g_core.networks.latent_prior import MissingPriorFileError, sample_codes
 
 
 def _two_kinds_of_object(num_objects: int = 40, maps: int = 12, d: int = 4, f: int = 6):
@@ -73,7 +73,7 @@ def test_sample_codes_draws_learned_codes_deterministically(tmp_path) -> None:
     np.testing.assert_array_equal(a, sample_codes("learned", 6, 11, 3, None, 7 * feature, learned=model))  # unit row
     assert a.shape == (6, 3) and a.dtype == np.float32
     assert not np.array_equal(a, sample_codes("learned", 6, 12, 3, None, feature, learned=model))
-    with pytest.raises(ValueError, match=CONDITIONAL_PRIOR_FILE):
+    with pytest.raises(MissingPriorFileError, match=CONDITIONAL_PRIOR_FILE):  # a user error: one line, with the fix
         sample_codes("learned", 2, 0, 3, None, feature)
     with pytest.raises(ValueError, match="feature"):
         sample_codes("learned", 2, 0, 3, None, None, learned=model)
