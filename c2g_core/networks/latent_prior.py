@@ -47,6 +47,7 @@ NEIGHBOUR_OBJECTS = 8
 give E-GSR −2.8 points (−6.6 … +0.4, two draws pooled) and diversity +0.1 cm, 32 objects −5.3 points (one draw)
 (docs/results.md, "Keeping the contacts and drawing the codes of similar objects")."""
 
+
 class MissingPriorFileError(UserInputError):
     """A prior that needs a file beside the weights (the training codes, or the learned prior's weights) was asked
     for with weights that lack it."""
