@@ -25,32 +25,31 @@ from c2g_core.networks.conditional_prior import (
     CONDITIONAL_PRIOR_FILE,
     ConditionalPriorConfig,
     FitConfig,
+    diagonal_normal_log_density,
     fit_conditional_prior,
+    held_out_objects,
     save_conditional_prior,
     unit,
 )
-from c2g_core.networks.latent_prior import NEIGHBOUR_OBJECTS, TRAINING_CODES_FILE, load_training_codes
+from c2g_core.networks.latent_prior import NEIGHBOUR_OBJECTS, TRAINING_CODES_FILE, TrainingCodes, load_training_codes
 from c2g_core.pipeline import DEFAULT_CHECKPOINT_DIR
 
 
-def neighbours_nll(mu: np.ndarray, std: np.ndarray, index: np.ndarray, feature: np.ndarray, objects: np.ndarray,
-                   rng: np.random.Generator, n: int = NEIGHBOUR_OBJECTS) -> float:  # fmt: skip
+def neighbours_nll(codes: TrainingCodes, objects: np.ndarray, rng: np.random.Generator,
+                   n: int = NEIGHBOUR_OBJECTS) -> float:  # fmt: skip
     """Mean −log p(z) / d of a posterior sample of each map of ``objects`` under the ``neighbours`` prior drawn
     from the other objects (an equal mixture of the posteriors of the maps of the ``n`` most similar ones)."""
-    f = unit(feature)
+    mu, std, index = (torch.as_tensor(a, dtype=torch.float64) for a in (codes.mu, codes.std, codes.object_index))
     total, count, d = 0.0, 0, mu.shape[1]
     for o in objects:
-        sim = f @ f[o]
-        sim[o] = -np.inf
-        pool = np.flatnonzero(np.isin(index, np.argsort(-sim)[:n]))
-        rows = np.flatnonzero(index == o)
-        z = mu[rows] + std[rows] * rng.standard_normal((len(rows), d))
-        zs = (z[:, None] - mu[pool][None]) / std[pool][None]
-        log_n = -0.5 * (zs**2).sum(-1) - np.log(std[pool]).sum(-1)[None] - 0.5 * d * math.log(2 * math.pi)
-        m = log_n.max(1, keepdims=True)
-        lp = (m[:, 0] + np.log(np.exp(log_n - m).mean(1)))
-        total += -lp.sum()
-        count += len(rows)
+        near = codes.nearest_objects(codes.object_feature[o], n + 1)
+        pool = torch.as_tensor(np.isin(codes.object_index, near[near != o][:n]))
+        rows = index == o
+        z = mu[rows] + std[rows] * torch.as_tensor(rng.standard_normal((int(rows.sum()), d)))
+        log_n = diagonal_normal_log_density(z[:, None], mu[pool][None], std[pool][None])
+        lp = torch.logsumexp(log_n, dim=1) - math.log(log_n.shape[1])
+        total += -lp.sum().item()
+        count += len(z)
     return total / count / d
 
 
@@ -80,9 +79,7 @@ def main() -> None:
         mu, std, index, feature, config, fit,
         on_eval=lambda s, tr, va: print(f"step {s:5d}  train nll {tr:.4f}  held-out nll {va:.4f}", flush=True),
     )  # fmt: skip
-    # the baselines on the same held-out objects (the fit's own choice, reproduced from its seed)
-    perm = torch.randperm(len(feature), generator=torch.Generator().manual_seed(fit.seed)).numpy()
-    held = perm[: int(round(fit.val_objects * len(feature)))]
+    held = held_out_objects(len(feature), fit)  # the baselines on the fit's own held-out objects
     rows = np.flatnonzero(np.isin(index, held))
     rng = np.random.default_rng(fit.seed)
     z = mu[rows] + std[rows] * rng.standard_normal(mu[rows].shape)
@@ -90,7 +87,7 @@ def main() -> None:
     with torch.no_grad():
         learned = -model.log_prob(torch.as_tensor(z, dtype=torch.float32),
                                   torch.as_tensor(unit(feature[index[rows]]))).mean().item() / mu.shape[1]
-    near = neighbours_nll(mu, std, index, feature, held, rng)
+    near = neighbours_nll(codes, held, rng)
     print(f"held-out objects: {len(held)} ({len(rows)} maps); nll per dimension: N(0, I) {standard:.4f}, "
           f"neighbours {near:.4f}, learned {learned:.4f}")
     out = args.out or args.checkpoint / CONDITIONAL_PRIOR_FILE

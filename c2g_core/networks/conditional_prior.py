@@ -105,9 +105,7 @@ class ConditionalPrior(nn.Module):
     ) -> Float[Tensor, " batch"]:
         """log p(z | feature), per row."""
         log_w, mean, std = self(feature)
-        zs = (z[:, None] - mean) / std
-        log_n = -0.5 * (zs**2).sum(-1) - std.log().sum(-1) - 0.5 * z.shape[-1] * math.log(2 * math.pi)
-        return torch.logsumexp(log_w + log_n, dim=-1)
+        return torch.logsumexp(log_w + diagonal_normal_log_density(z[:, None], mean, std), dim=-1)
 
     @torch.no_grad()
     def sample(
@@ -118,6 +116,24 @@ class ConditionalPrior(nn.Module):
         m = torch.multinomial(log_w[0].exp(), k, replacement=True, generator=generator)
         eps = torch.randn(k, self.config.latent_dim, generator=generator)
         return mean[0, m] + self.config.temperature * std[0, m] * eps
+
+
+def diagonal_normal_log_density(
+    z: Float[Tensor, "... d"], mean: Float[Tensor, "... d"], std: Float[Tensor, "... d"]
+) -> Float[Tensor, "..."]:
+    """log N(z; mean, diag std²), summed over the last dimension (broadcast over the others)."""
+    zs = (z - mean) / std
+    return -0.5 * (zs**2).sum(-1) - std.log().sum(-1) - 0.5 * z.shape[-1] * math.log(2 * math.pi)
+
+
+def held_out_objects(
+    num_objects: int, fit: FitConfig, generator: torch.Generator | None = None
+) -> Int[np.ndarray, " held"]:
+    """The training objects a fit with ``fit`` holds out: the first ``fit.val_objects`` share of a permutation
+    drawn from ``generator`` (default: a new one seeded with ``fit.seed``, the draw the fit itself makes first)."""
+    g = generator if generator is not None else torch.Generator().manual_seed(fit.seed)
+    perm = torch.randperm(num_objects, generator=g).numpy()
+    return perm[: int(round(fit.val_objects * num_objects))]
 
 
 def unit(feature: Float[np.ndarray, "... f"]) -> Float[np.ndarray, "... f"]:
@@ -148,10 +164,7 @@ def _fit(
     torch.manual_seed(fit.seed)
     config = config or ConditionalPriorConfig(feature_dim=object_feature.shape[1], latent_dim=mu.shape[1])
     model = ConditionalPrior(config)
-    num_objects = len(object_feature)
-    perm = torch.randperm(num_objects, generator=g).numpy()
-    held = set(perm[: int(round(fit.val_objects * num_objects))].tolist())
-    is_val = np.array([i in held for i in object_index])
+    is_val = np.isin(object_index, held_out_objects(len(object_feature), fit, g))
     mu_t, std_t = torch.as_tensor(mu, dtype=torch.float32), torch.as_tensor(std, dtype=torch.float32)
     feat_t = torch.as_tensor(unit(object_feature))
     index_t = torch.as_tensor(object_index, dtype=torch.long)
